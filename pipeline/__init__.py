@@ -1,0 +1,3 @@
+"""hotspots pipeline: configuration, orchestration and I/O."""
+
+__version__ = "0.1.0"

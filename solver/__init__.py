@@ -1,0 +1,1 @@
+"""hotspots solver: pure numerics (numpy, numba, math only)."""
