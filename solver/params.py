@@ -1,0 +1,34 @@
+"""Solver parameters: one flat NamedTuple of floats and integer codes, passed to every kernel."""
+from typing import NamedTuple
+
+
+class Params(NamedTuple):
+    """Numbers the kernels need; codes are those of ``state.py``.  SI units."""
+
+    g1: float  # solid gamma
+    pi1: float  # solid p_inf (Pa)
+    cv1: float  # solid cv (J/kg/K)
+    g2: float  # gas gamma
+    pi2: float  # gas p_inf (Pa)
+    cv2: float  # gas cv (J/kg/K)
+    dx: float  # cell size (m)
+    cfl: float
+    order: int  # 1 or 2
+    limiter: int  # 0 minmod, 1 van Leer
+    star: int  # 0 isentrope, 1 Hugoniot star phase states
+    bc_left: int
+    v_left: float  # lab-frame velocity of the left boundary face (m/s), piston only
+    bc_right: int
+    v_right: float  # lab-frame velocity of the right boundary face (m/s), piston only
+    hotspot: int  # 1 = evaluate the pore-surface model and its E_hs source
+    A_B: float  # configuration energy amplitude A (J/kg)
+    m_B: float
+    n_B: float
+    a0_B: float
+    conductivity: float  # lambda_s (W/m/K)
+    n_prof: float  # profile exponent n
+    p_ref: float  # pre-shock pressure of the core Hugoniot (Pa)
+    rho_s_ref: float  # pre-shock solid density of the core Hugoniot (kg/m3)
+    Z: float  # Arrhenius prefactor (1/s)
+    T_act: float  # activation temperature (K)
+    prefactor: int  # 0 gas mass fraction, 1 solid mass fraction

@@ -1,0 +1,46 @@
+"""Instantaneous pressure relaxation in closed form (physics.md 4.3).
+
+Each phase k follows e_k - e_k0 + p (v_k - v_k0) = 0 with the final interface pressure p, which gives
+alpha_k(p) = alpha_k0 [(g_k - 1) p + b_k] / [g_k (p + pi_k)],  b_k = p_k0 + g_k pi_k.
+Sum alpha_k = 1 is the quadratic  A p^2 + B p + C = 0  solved below with the cancellation-free root.
+"""
+import math
+
+from numba import njit
+
+from .flags import FASTMATH
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2):
+    """Equilibrium pressure of the relaxation quadratic (physics.md 4.3).
+
+    Returns the unique root with p > -min(pi_k); NaN if the discriminant is negative.
+    """
+    b1 = p1 + g1 * pi1
+    b2 = p2 + g2 * pi2
+    qa = a1 * g2 * (g1 - 1.0) + a2 * g1 * (g2 - 1.0) - g1 * g2
+    qb = a1 * g2 * ((g1 - 1.0) * pi2 + b1) + a2 * g1 * ((g2 - 1.0) * pi1 + b2) - g1 * g2 * (pi1 + pi2)
+    qc = a1 * g2 * b1 * pi2 + a2 * g1 * b2 * pi1 - g1 * g2 * pi1 * pi2
+    disc = qb * qb - 4.0 * qa * qc
+    if disc < 0.0:
+        return math.nan
+    sq = math.sqrt(disc)
+    # the two algebraically equal forms avoid cancellation for either sign of qb (qa < 0)
+    if qb >= 0.0:
+        return -(qb + sq) / (2.0 * qa)
+    return 2.0 * qc / (sq - qb)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def relaxed_fraction(a0, p0, p, g, pi):
+    """alpha_k(p) = alpha_k0 [(g-1) p + p_k0 + g pi] / [g (p + pi)] (physics.md 4.3)."""
+    return a0 * ((g - 1.0) * p + p0 + g * pi) / (g * (p + pi))
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def mixture_pressure(a1, rho_e, g1, pi1, g2, pi2):
+    """Pressure-equilibrium mixture closure: p = [rho e - sum a_k g_k pi_k/(g_k-1)] / sum a_k/(g_k-1)."""
+    a2 = 1.0 - a1
+    num = rho_e - a1 * g1 * pi1 / (g1 - 1.0) - a2 * g2 * pi2 / (g2 - 1.0)
+    return num / (a1 / (g1 - 1.0) + a2 / (g2 - 1.0))

@@ -1,0 +1,85 @@
+"""State layout and index constants.
+
+Arrays are laid out ``(variable, x, realization)`` with the realization axis innermost and contiguous,
+so that one pass over a face or a cell serves a whole batch of realizations (physics.md 4.1,
+design.md 7).  The x axis carries ``NG`` ghost cells on each side.
+
+Conserved state ``U`` (the six-equation relaxation system of physics.md 4.1 plus passive scalars):
+
+========  =========================================================  =========
+index     quantity                                                   units
+========  =========================================================  =========
+A_S       solid volume fraction alpha_s (non-conservative)           1
+ARS       alpha_s rho_s, solid partial density                       kg m-3
+ARG       alpha_g rho_g, gas partial density                         kg m-3
+MOM       rho u, mixture momentum                                    kg m-2 s-1
+ENE       rho E, mixture total energy                                J m-3
+ARES      alpha_s rho_s e_s, solid internal energy (non-conservative) J m-3
+AREG      alpha_g rho_g e_g, gas internal energy (non-conservative)   J m-3
+NGP       N_g, pores per unit volume (conserved density)             m-3
+EHS       alpha_s rho_s E_hs, hot-spot heat (solid-mass weighted)    J m-3
+========  =========================================================  =========
+
+Primitive state ``W`` (what MUSCL reconstructs, physics.md 4.4): alpha_s, rho_s, rho_g, u, p and the
+specific scalars n_g = N_g/rho (pores per kg) and E_hs (J per kg of solid).
+"""
+
+NG = 2  # ghost cells per side (MUSCL needs two)
+
+# conserved variables
+A_S = 0
+ARS = 1
+ARG = 2
+MOM = 3
+ENE = 4
+ARES = 5
+AREG = 6
+NGP = 7
+EHS = 8
+NVAR = 9
+
+# primitive variables
+W_A = 0
+W_RS = 1
+W_RG = 2
+W_U = 3
+W_P = 4
+W_NG = 5
+W_EHS = 6
+NPRIM = 7
+
+# realization status codes (0 = ok); the reason strings are in STATUS_REASONS
+OK = 0
+FAIL_ALPHA = 1  # alpha_s left (0, 1)
+FAIL_PRESSURE = 2  # p + p_inf <= 0 after relaxation
+FAIL_NAN = 3  # non-finite value
+FAIL_DT = 4  # time step collapsed (dt < 1e-12 of the CFL estimate or max steps)
+
+STATUS_REASONS = (
+    "ok",
+    "alpha_s left the open interval (0, 1)",
+    "inadmissible relaxed pressure (p + p_inf <= 0)",
+    "non-finite value (NaN or inf) in the state",
+    "time step collapsed or step limit reached",
+)
+
+# output field codes (order of the solver's frame array)
+F_ALPHA_S = 0
+F_RHO = 1
+F_U = 2
+F_P = 3
+F_T_S = 4
+F_T_PS = 5
+F_RATE = 6
+F_E_HS = 7
+FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs")
+
+# boundary codes
+BC_PISTON = 0
+BC_WALL = 1
+BC_TRANSMISSIVE = 2
+BOUNDARY_CODES = {"piston": BC_PISTON, "wall": BC_WALL, "transmissive": BC_TRANSMISSIVE}
+
+LIMITER_CODES = {"minmod": 0, "vanleer": 1}
+STAR_CODES = {"isentrope": 0, "hugoniot": 1}
+PREFACTOR_CODES = {"gas_mass_fraction": 0, "solid_mass_fraction": 1}
