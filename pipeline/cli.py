@@ -1,0 +1,200 @@
+"""The ``hotspots`` command line (design.md section 4).
+
+Exit codes: 0 success, 2 bad input (config, arguments, unreadable or unwritable file), 3 a numerical
+failure the run could not recover from, 1 anything else.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+EXIT_NUMERICAL = 3
+
+
+class BadInput(Exception):
+    """A user error that is reported as one line and exit code 2."""
+
+
+def _add_config(p, overrides=True):
+    p.add_argument("config", help="study YAML file")
+    if overrides:
+        p.add_argument("-s", "--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                       help="override a config key (repeatable), e.g. -s grid.cells=400")
+
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="hotspots", description="Hot-spot statistics of granular compaction waves "
+                                 "(Kapila five-equation model, pore-surface temperature, Monte Carlo).")
+    sub = ap.add_subparsers(dest="verb", required=True)
+
+    p = sub.add_parser("check-config", help="validate a config and print the resolved YAML")
+    _add_config(p)
+
+    p = sub.add_parser("simulate", help="one run written as (x, t) NetCDF")
+    _add_config(p)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--realization", type=int, help="run this Monte Carlo realization instead of the mean bed")
+    p.add_argument("--sigma-index", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+
+    p = sub.add_parser("run-chunk", help="one chunk of realizations written as (realization, x, t) NetCDF")
+    _add_config(p)
+    p.add_argument("--sigma-index", type=int, required=True)
+    p.add_argument("--chunk", type=int, required=True)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--threads", type=int, default=1)
+
+    p = sub.add_parser("reduce", help="per-sigma products from the chunk files of one sigma")
+    _add_config(p)
+    p.add_argument("--sigma-index", type=int, required=True)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("chunks", nargs="+")
+
+    p = sub.add_parser("summarize", help="across-sigma summary from the per-sigma products")
+    _add_config(p)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("products", nargs="+")
+
+    p = sub.add_parser("figures", help="the paper's figures as PNG")
+    _add_config(p)
+    p.add_argument("--out-dir", required=True)
+    p.add_argument("--summary", required=True, help="summary NetCDF from `hotspots summarize`")
+    p.add_argument("products", nargs="+", help="per-sigma product files")
+
+    p = sub.add_parser("warmup", help="compile the Numba kernels once (the workflow runs it before the fan-out)")
+    _add_config(p)
+    p.add_argument("-o", "--output", help="touch this file when done")
+
+    p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
+    p.add_argument("--cells", type=int, default=200)
+    p.add_argument("--realizations", type=int, default=64)
+    p.add_argument("--steps", type=int, default=200, help="time steps per measurement")
+    p.add_argument("--threads", default="1,2", help="comma-separated thread counts")
+    return ap
+
+
+def _check_output(path):
+    """Fail early (exit 2) when the output location cannot be written."""
+    d = Path(path).resolve().parent
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BadInput(f"{path}: cannot create the output folder: {e.strerror}") from None
+    if not os.access(d, os.W_OK):
+        raise BadInput(f"{path}: output folder is not writable")
+
+
+def _check_inputs(paths):
+    for f in paths:
+        if not os.path.isfile(f) or not os.access(f, os.R_OK):
+            raise BadInput(f"{f}: cannot read input file")
+
+
+def _progress(msg):
+    print(f"[hotspots] {msg}", file=sys.stderr, flush=True)
+
+
+def main(argv=None):
+    ap = _parser()
+    args = ap.parse_args(argv)
+    from .config import ConfigError, load_config
+
+    try:
+        if args.verb == "bench":
+            from .bench import run_bench
+
+            run_bench(args.cells, args.realizations, args.steps, [int(t) for t in args.threads.split(",")])
+            return 0
+        cfg = load_config(args.config, args.overrides)
+        return _dispatch(args, cfg)
+    except ConfigError as e:
+        for line in e.errors:
+            print(f"config error: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except BadInput as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _dispatch(args, cfg):
+    from .simulate import NumericalFailure
+
+    if args.verb == "check-config":
+        sys.stdout.write(cfg.to_yaml())
+        return 0
+    if args.verb == "warmup":
+        from .bench import warm_up
+
+        warm_up(cfg)
+        if args.output:
+            _check_output(args.output)
+            Path(args.output).write_text("numba kernels compiled\n")
+        return 0
+    if args.verb == "simulate":
+        from .simulate import deterministic_dataset, sample_fields, write_netcdf
+
+        _check_output(args.output)
+        alpha = None
+        extra = {}
+        if args.realization is not None:
+            if cfg.porosity is None:
+                raise BadInput("--realization needs a porosity block in the config")
+            if not 0 <= args.sigma_index < len(cfg.porosity.sigma):
+                raise BadInput(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {args.sigma_index}")
+            if args.realization < 0:
+                raise BadInput(f"--realization: expected >= 0, got {args.realization}")
+            f, rej = sample_fields(cfg, args.sigma_index, [args.realization])
+            alpha = f[:, 0]
+            extra = {"realization": args.realization, "sigma": cfg.porosity.sigma[args.sigma_index],
+                     "rejections": int(rej[0])}
+        _progress(f"simulate {args.config}: {cfg.grid.cells} cells to t = {cfg.time.t_end:g} s")
+        try:
+            ds = deterministic_dataset(cfg, alpha, extra_attrs=extra, threads=args.threads)
+        except NumericalFailure as e:
+            print(f"numerical failure: {e}", file=sys.stderr)
+            return EXIT_NUMERICAL
+        write_netcdf(ds, args.output, cfg.output.dtype)
+        _progress(f"wrote {args.output} ({int(ds['steps'])} steps, {ds.attrs['wall_time_s']:.2f} s)")
+        return 0
+    if args.verb == "run-chunk":
+        from .simulate import chunk_dataset, write_netcdf
+
+        _check_output(args.output)
+        try:
+            ds = chunk_dataset(cfg, args.sigma_index, args.chunk, threads=args.threads)
+        except ValueError as e:
+            raise BadInput(str(e)) from None
+        n_fail = int((ds["status"] != 0).sum())
+        write_netcdf(ds, args.output, cfg.output.dtype)
+        _progress(f"chunk sigma[{args.sigma_index}] = {float(ds.sigma):g}, chunk {args.chunk}: "
+                  f"{ds.sizes['realization']} realizations, {n_fail} failed, {ds.attrs['wall_time_s']:.1f} s "
+                  f"-> {args.output}")
+        return 0
+    if args.verb == "reduce":
+        from .reduce import reduce_sigma
+
+        _check_inputs(args.chunks)
+        _check_output(args.output)
+        return reduce_sigma(cfg, args.sigma_index, args.chunks, args.output)
+    if args.verb == "summarize":
+        from .reduce import summarize
+
+        _check_inputs(args.products)
+        _check_output(args.output)
+        return summarize(cfg, args.products, args.output)
+    if args.verb == "figures":
+        from .figures import make_figures
+
+        _check_inputs(list(args.products) + [args.summary])
+        return make_figures(cfg, args.summary, args.products, args.out_dir)
+    raise BadInput(f"unknown verb {args.verb}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,294 @@
+"""Build solver inputs from a Config, run a deterministic case or one Monte Carlo chunk, and label the
+result as an xarray Dataset with the NetCDF contract of design.md section 5.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import time as _time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from solver import state as S
+from solver.initial import conserved_state
+from solver.integrate import TRACKED, integrate
+from solver.params import Params
+
+from . import __version__
+from .fields import realization_rng, sample_porosity
+
+FIELD_META = {
+    "alpha_s": ("1", "solid volume fraction"),
+    "rho": ("kg m-3", "mixture density"),
+    "u": ("m s-1", "mixture velocity"),
+    "p": ("Pa", "pressure"),
+    "T_s": ("K", "continuum solid temperature (stiffened-gas closure)"),
+    "T_ps": ("K", "pore-surface (hot-spot) temperature"),
+    "rate": ("s-1", "Arrhenius reaction rate"),
+    "E_hs": ("J kg-1", "hot-spot heat per unit solid mass"),
+}
+FIELD_CODE = {name: code for code, name in enumerate(S.FIELD_NAMES)}
+
+
+class NumericalFailure(RuntimeError):
+    """A deterministic run left the admissible set (exit code 3 at the CLI)."""
+
+
+def solver_params(cfg) -> Params:
+    """Flat solver parameters from a Config."""
+    m = cfg.materials
+    ce = cfg.configuration_energy
+    ref_p, ref_rho = reference_state(cfg)
+    return Params(
+        g1=m.solid.gamma, pi1=m.solid.p_inf, cv1=m.solid.cv, g2=m.gas.gamma, pi2=m.gas.p_inf, cv2=m.gas.cv,
+        dx=cfg.dx, cfl=cfg.model.cfl, order=cfg.model.order, limiter=S.LIMITER_CODES[cfg.model.limiter],
+        star=S.STAR_CODES[cfg.model.star_state],
+        bc_left=S.BOUNDARY_CODES[cfg.boundary.left.type], v_left=float(cfg.boundary.left.velocity or 0.0),
+        bc_right=S.BOUNDARY_CODES[cfg.boundary.right.type], v_right=float(cfg.boundary.right.velocity or 0.0),
+        hotspot=1, A_B=ce.A, m_B=ce.m, n_B=ce.n, a0_B=ce.alpha_s0,
+        conductivity=cfg.hotspot.conductivity, n_prof=float(cfg.hotspot.profile_exponent),
+        p_ref=ref_p, rho_s_ref=ref_rho, Z=cfg.reaction.Z, T_act=cfg.reaction.T_activation,
+        prefactor=S.PREFACTOR_CODES[cfg.reaction.prefactor],
+    )
+
+
+def reference_state(cfg):
+    """Pre-shock (p0, rho_s0) of the core-temperature Hugoniot (physics.md 5.3): the undisturbed bed."""
+    ini = cfg.initial
+    if ini.type == "riemann":
+        return ini.right.p, ini.right.rho_s
+    return ini.p, (ini.rho_s if ini.rho_s is not None else cfg.materials.solid.rho)
+
+
+def cell_centres(cfg) -> np.ndarray:
+    return (np.arange(cfg.grid.cells) + 0.5) * cfg.dx
+
+
+def output_times(cfg) -> np.ndarray:
+    """0, dt_out, 2 dt_out, ... and t_end exactly (the last interval may be shorter)."""
+    t_end, dt = cfg.time.t_end, cfg.time.output_interval
+    n = max(1, math.ceil(t_end / dt - 1e-9))
+    return np.minimum(np.arange(n + 1) * dt, t_end)
+
+
+def mean_porosity(cfg) -> float:
+    """alpha_g of the mean bed, which fixes the pore number density N_g (physics.md 5.1)."""
+    if cfg.initial.type == "riemann":
+        return 1.0 - cfg.initial.right.alpha_s
+    if cfg.porosity is not None:
+        return 1.0 - cfg.porosity.mean
+    return 1.0 - cfg.initial.alpha_s
+
+
+def pore_number_density(cfg) -> float:
+    """N_g = alpha_g_mean / ((4/3) pi R_g0^3), uniform in the initial bed (physics.md 5.1)."""
+    return mean_porosity(cfg) / (4.0 / 3.0 * math.pi * cfg.hotspot.pore_radius ** 3)
+
+
+def initial_state(cfg, prm: Params, alpha_s=None) -> np.ndarray:
+    """Conserved initial state (NVAR, nx + 2 NG, R).  ``alpha_s``: optional (nx, R) random field."""
+    nx = cfg.grid.cells
+    ini = cfg.initial
+    n_pores = pore_number_density(cfg)
+    if ini.type == "riemann":
+        x = cell_centres(cfg)[:, None]
+        left = x < ini.x0
+
+        def side(name):
+            return np.where(left, getattr(ini.left, name), getattr(ini.right, name))
+
+        return conserved_state(side("alpha_s"), side("rho_s"), side("rho_g"), side("u"), side("p"),
+                               n_pores, prm)
+    rho_s = ini.rho_s if ini.rho_s is not None else cfg.materials.solid.rho
+    rho_g = ini.rho_g if ini.rho_g is not None else cfg.materials.gas.rho
+    if alpha_s is None:
+        alpha_s = np.full((nx, 1), ini.alpha_s)
+    return conserved_state(alpha_s, rho_s, rho_g, ini.u, ini.p, n_pores, prm)
+
+
+def energy_budget(cfg) -> float:
+    """Internal energy per unit mass that the shock delivers, u_p^2/2 (physics.md 11), or the configured value."""
+    b = cfg.hotspot.energy_budget
+    if b != "auto":
+        return float(b)
+    v = cfg.boundary.left.velocity if cfg.boundary.left.type == "piston" else 0.0
+    return 0.5 * float(v or 0.0) ** 2
+
+
+def _run(cfg, alpha_s, threads=1):
+    prm = solver_params(cfg)
+    U = initial_state(cfg, prm, alpha_s)
+    field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
+    t0 = _time.perf_counter()
+    out = integrate(U, output_times(cfg), prm, field_ids, np.asarray(cfg.analysis.T_ig, float), threads=threads)
+    out["wall_time"] = _time.perf_counter() - t0
+    return out
+
+
+def _attrs(cfg, title):
+    return {
+        "Conventions": "CF-1.10",
+        "title": title,
+        "history": f"{_time.strftime('%Y-%m-%dT%H:%M:%SZ', _time.gmtime())} hotspots {__version__}",
+        "source": f"hotspots {__version__}",
+        "preset": cfg.preset,
+        "study": cfg.study,
+        "config": cfg.to_yaml(),
+        "seed": int(cfg.monte_carlo.seed),
+    }
+
+
+def _diagnostics(cfg, out, dims):
+    """Per-realization diagnostics: status, failure location, steps, conservation, energy budget."""
+    tot0, tot1, bf = out["totals0"], out["totals1"], out["boundary_flux"]
+    # relative error of the discrete balance  sum U dx (t_end) - sum U dx (0) = int (F_left - F_right) dt
+    with np.errstate(divide="ignore", invalid="ignore"):  # the momentum total may start at 0
+        err = (tot1 - tot0 - (bf[:, 0] - bf[:, 1])) / np.abs(tot0)
+    k_e = TRACKED.index(S.ENE)
+    budget = energy_budget(cfg)
+    reasons = "; ".join(f"{i}: {r}" for i, r in enumerate(S.STATUS_REASONS))
+    v = {
+        "status": (dims, out["status"], {"long_name": "realization status", "units": "1",
+                                         "flag_values": np.arange(len(S.STATUS_REASONS), dtype=np.int32),
+                                         "flag_meanings": reasons}),
+        "fail_cell": (dims, out["fail_cell"], {"long_name": "cell index of the failure (-1 if none)", "units": "1"}),
+        "fail_time": (dims, out["fail_time"], {"long_name": "time of the failure (NaN if none)", "units": "s"}),
+        "steps": (dims, out["steps"], {"long_name": "time steps taken", "units": "1"}),
+        "energy_reset_skips": (dims, out["energy_reset_skips"],
+                               {"long_name": "cell-stages where the energy reinitialisation was skipped "
+                                             "(physics.md 4.3)", "units": "1"}),
+        "energy_error": (dims, err[k_e], {"long_name": "relative error of the total-energy balance incl. "
+                                                       "boundary work", "units": "1"}),
+        "mass_error_solid": (dims, err[TRACKED.index(S.ARS)], {"long_name": "relative error of the solid mass "
+                                                                            "balance", "units": "1"}),
+        "mass_error_gas": (dims, err[TRACKED.index(S.ARG)], {"long_name": "relative error of the gas mass "
+                                                                          "balance", "units": "1"}),
+        "E_hs_max": (dims, out["E_hs_max"], {"long_name": "largest hot-spot heat per unit solid mass",
+                                             "units": "J kg-1"}),
+        "energy_budget_exceeded": (dims, (out["E_hs_max"] > budget).astype(np.int8),
+                                   {"long_name": "E_hs exceeded the shock's internal-energy budget u_p^2/2",
+                                    "units": "1", "energy_budget": budget}),
+    }
+    return v
+
+
+def deterministic_dataset(cfg, alpha_s=None, title="hotspots simulation", extra_attrs=None, threads=1):
+    """One run with dims (x, t); ``alpha_s`` (nx,) optional initial field.  Raises NumericalFailure."""
+    a = None if alpha_s is None else np.asarray(alpha_s, float)[:, None]
+    out = _run(cfg, a, threads)
+    if out["status"][0] != 0:
+        code = int(out["status"][0])
+        raise NumericalFailure(f"{S.STATUS_REASONS[code]} at cell {int(out['fail_cell'][0])}, "
+                               f"t = {out['fail_time'][0]:.6e} s (status {code})")
+    x = cell_centres(cfg)
+    t = output_times(cfg)
+    data = {}
+    for q, name in enumerate(cfg.output.fields):
+        units, long = FIELD_META[name]
+        data[name] = (("x", "t"), out["frames"][q, :, :, 0].T, {"units": units, "long_name": long})
+    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    data["time_above"] = (("x", "T_ig"), out["time_above"][:, :, 0].T,
+                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
+    data["longest_above"] = (("x", "T_ig"), out["longest_above"][:, :, 0].T,
+                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig"})
+    data["T_ps_max"] = (("x",), out["T_ps_max"][:, 0], {"units": "K", "long_name": "maximum of T_ps over all steps"})
+    for k, (dims, val, attrs) in _diagnostics(cfg, out, ("realization",)).items():
+        data[k] = ((), val[0], attrs)
+    ds = xr.Dataset(data, coords=_coords(x, t, T_ig), attrs=_attrs(cfg, title))
+    ds.attrs["wall_time_s"] = out["wall_time"]
+    ds.attrs.update(extra_attrs or {})
+    return ds
+
+
+def _coords(x, t, T_ig):
+    return {
+        "x": ("x", x, {"units": "m", "long_name": "cell centre", "axis": "X"}),
+        "t": ("t", t, {"units": "s", "long_name": "time", "axis": "T"}),
+        "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold temperature"}),
+    }
+
+
+def chunk_realizations(cfg, chunk: int) -> np.ndarray:
+    """Global realization indices of chunk ``chunk`` (0-based)."""
+    n, size = cfg.monte_carlo.realizations, cfg.monte_carlo.chunk_size
+    return np.arange(chunk * size, min(n, (chunk + 1) * size))
+
+
+def sample_fields(cfg, sigma_index: int, realizations) -> tuple[np.ndarray, np.ndarray]:
+    """Initial alpha_s (nx, R) and rejection counts, seeded per (sigma_index, realization) (design.md 6)."""
+    por = cfg.porosity
+    nx = cfg.grid.cells
+    fields = np.empty((nx, len(realizations)))
+    rejections = np.zeros(len(realizations), dtype=np.int64)
+    for k, r in enumerate(realizations):
+        rng = realization_rng(cfg.monte_carlo.seed, sigma_index, int(r))
+        fields[:, k], rejections[k] = sample_porosity(
+            rng, nx, cfg.dx, por.mean, por.sigma[sigma_index], por.field.type, por.field.correlation_length,
+            tuple(por.bounds))
+    return fields, rejections
+
+
+def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1, progress=None) -> xr.Dataset:
+    """One Monte Carlo chunk: realizations advanced together, dims (realization, x, t)."""
+    if cfg.porosity is None:
+        raise ValueError("porosity: a Monte Carlo chunk needs a porosity block (got null)")
+    if not 0 <= sigma_index < len(cfg.porosity.sigma):
+        raise ValueError(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {sigma_index}")
+    real = chunk_realizations(cfg, chunk)
+    if len(real) == 0:
+        raise ValueError(f"--chunk: expected 0..{cfg.n_chunks - 1}, got {chunk}")
+    alpha0, rejections = sample_fields(cfg, sigma_index, real)
+    out = _run(cfg, alpha0, threads)
+    x = cell_centres(cfg)
+    t = output_times(cfg)
+    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    data = {}
+    for q, name in enumerate(cfg.output.fields):
+        units, long = FIELD_META[name]
+        data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
+                      {"units": units, "long_name": long})
+    data["alpha_s_initial"] = (("realization", "x"), alpha0.T, {"units": "1", "long_name": "initial solid volume fraction"})
+    data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
+                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
+    data["longest_above"] = (("realization", "x", "T_ig"), np.transpose(out["longest_above"], (2, 1, 0)),
+                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"})
+    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T, {"units": "K", "long_name": "maximum of T_ps over all steps"})
+    data["rejections"] = (("realization",), rejections, {"units": "1", "long_name": "resampled out-of-bounds draws"})
+    data.update(_diagnostics(cfg, out, ("realization",)))
+    coords = _coords(x, t, T_ig)
+    coords["realization"] = ("realization", real, {"standard_name": "realization", "long_name": "realization index within its sigma", "units": "1"})
+    coords["sigma"] = ((), cfg.porosity.sigma[sigma_index], {"units": "1", "long_name": "standard deviation of the initial alpha_s"})
+    coords["sigma_index"] = ((), sigma_index, {"units": "1", "long_name": "index of sigma in porosity.sigma"})
+    ds = xr.Dataset(data, coords=coords, attrs=_attrs(cfg, f"hotspots chunk {chunk} of sigma index {sigma_index}"))
+    ds.attrs["chunk"] = chunk
+    ds.attrs["wall_time_s"] = out["wall_time"]
+    return ds
+
+
+def write_netcdf(ds: xr.Dataset, path, dtype="float32") -> None:
+    """Write atomically: a temporary file in the same folder, then rename (design.md 5).
+
+    Float fields are stored as ``dtype`` with zlib + shuffle, chunked by whole realizations.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    enc = {}
+    for name, var in ds.data_vars.items():
+        e = {"zlib": True, "complevel": 1, "shuffle": True}
+        if var.dtype.kind == "f":
+            e["dtype"] = dtype if var.ndim >= 2 else "float64"
+            if "realization" in var.dims and var.ndim >= 2:
+                e["chunksizes"] = tuple(1 if d == "realization" else ds.sizes[d] for d in var.dims)
+        enc[name] = e
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
