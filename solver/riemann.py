@@ -32,7 +32,8 @@ def _star_phase_energy(a, r, p, ratio, g, pi, star_code):
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1, pi1, g2, pi2, star_code):
+def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1, pi1, g2, pi2, star_code,
+              s_fixed):
     """HLLC flux through one face (physics.md 4.2).
 
     Returns
@@ -41,6 +42,14 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
         (F_au, F_ars, F_arg, F_mom, F_ene, F_ares, F_areg, F_ng, F_ehs, u_face): the fluxes of the
         conserved and non-conservative variables of ``state.py`` (F_au = u* alpha_upwind is the flux used by
         the alpha_s update) and the face velocity u* used by the non-conservative terms.
+
+    Notes
+    -----
+    ``s_fixed`` (NaN for interior faces) is the exact contact speed of a wall or piston face.  The mirror
+    ghost state gives S_M = v there in exact arithmetic; imposing it makes the wall mass and energy fluxes
+    exactly zero instead of round-off.  The star fluxes of mass, momentum, energy and scalars use the
+    equivalent forms U*_K S_M + (0, P*, P* S_M) for the same reason; the phase energies, which are not
+    conserved, use F_K + S_K (U*_K - U_K) (physics.md 4.2).
     """
     # left state
     ars_L = aL * rsL
@@ -61,7 +70,10 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
 
     sL = min(uL - cL, uR - cR)
     sR = max(uL + cL, uR + cR)
-    sM = (pR - pL + rho_L * uL * (sL - uL) - rho_R * uR * (sR - uR)) / (rho_L * (sL - uL) - rho_R * (sR - uR))
+    if s_fixed == s_fixed:
+        sM = s_fixed
+    else:
+        sM = (pR - pL + rho_L * uL * (sL - uL) - rho_R * uR * (sR - uR)) / (rho_L * (sL - uL) - rho_R * (sR - uR))
 
     if sM >= 0.0:
         a, ars, arg, rho, u, p, rE, ares, areg, rs, rg, S = aL, ars_L, arg_L, rho_L, uL, pL, rE_L, ares_L, areg_L, rsL, rgL, sL
@@ -83,10 +95,10 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
         ratio = (S - u) / (S - sM)
         p_star = p + rho * (u - S) * (u - sM)
         rE_star = ((S - u) * rE - p * u + p_star * sM) / (S - sM)
-        f_ars += S * ars * (ratio - 1.0)
-        f_arg += S * arg * (ratio - 1.0)
-        f_mom += S * (rho * ratio * sM - rho * u)
-        f_ene += S * (rE_star - rE)
+        f_ars = ars * ratio * sM
+        f_arg = arg * ratio * sM
+        f_mom = rho * ratio * sM * sM + p_star
+        f_ene = (rE_star + p_star) * sM
         f_ares += S * (_star_phase_energy(a, rs, p, ratio, g1, pi1, star_code) - ares)
         f_areg += S * (_star_phase_energy(1.0 - a, rg, p, ratio, g2, pi2, star_code) - areg)
         u_face = sM

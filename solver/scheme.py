@@ -164,6 +164,11 @@ def rhs(W, dUdt, F, ustar, div, mask, prm):
     for f in range(nx + 1):
         iL = f + NG - 1
         iR = f + NG
+        s_fix = math.nan
+        if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
+            s_fix = prm.v_left if prm.bc_left == BC_PISTON else 0.0
+        elif f == nx and prm.bc_right != BC_TRANSMISSIVE:
+            s_fix = prm.v_right if prm.bc_right == BC_PISTON else 0.0
         for r in range(nr):
             if not mask[r]:
                 continue
@@ -199,7 +204,7 @@ def rhs(W, dUdt, F, ustar, div, mask, prm):
                 eR -= _half_slope(W[W_EHS, iL, r], eR, W[W_EHS, iR + 1, r], lim)
             fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_flux(aL, rsL, rgL, uL, pL, nL, eL,
                                                                 aR, rsR, rgR, uR, pR, nR, eR,
-                                                                g1, pi1, g2, pi2, prm.star)
+                                                                g1, pi1, g2, pi2, prm.star, s_fix)
             F[0, f, r] = fa
             F[1, f, r] = f1
             F[2, f, r] = f2

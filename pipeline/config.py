@@ -1,0 +1,1410 @@
+"""The configuration contract: defaults, loading, overrides and validation.
+
+A study is described by one YAML file (design.md, section 3; SI units everywhere).  Loading it goes
+through four steps, and every step reports problems as :class:`ConfigError`, never as another exception:
+
+1. **Read** the file (UTF-8, an optional byte-order mark is ignored) and parse it as YAML.  The loader is
+   PyYAML's safe loader with one change: floats written without a dot or without a signed exponent
+   (``1e5``, ``3.1139e9``, ``1.0e5``) are read as floats, as YAML 1.2 does, instead of as strings.
+2. **Merge** the file over :data:`DEFAULTS` (the paper study) key by key.  A key that the file leaves out
+   keeps its default; ``porosity: null`` switches the random porosity off (a deterministic run).
+   Blocks with a ``type`` discriminator (``initial``, ``boundary.left``, ``boundary.right``,
+   ``porosity.field``) are *replaced* instead of merged when the file names a different ``type`` than the
+   default, so ``initial: {type: riemann, ...}`` does not inherit the uniform bed's keys and
+   ``boundary.left: {type: wall}`` does not inherit the piston velocity.
+3. **Override**: each ``"key.path=value"`` string (``-s`` on the command line, Snakemake ``--config``) sets
+   one key after the merge; the value is parsed as YAML (``porosity.sigma=[0.03]``, ``grid.cells=400``,
+   ``porosity=null``, ``analysis.probe.x=0.007``).  A mapping value is merged into the block it
+   names by the same rules as a file (``model={order: 1, cfl: 0.8}`` keeps ``model.limiter``).  The key path must exist in the contract.  An override
+   below a block that is null or absent starts that block from its default (``porosity.sigma=[0.03]``
+   after ``porosity: null`` restores the default porosity block with the new sigma).  Overrides are point
+   edits: ``initial.type=riemann`` keeps the uniform keys, which riemann simply ignores.
+4. **Validate** every key and build a frozen :class:`Config`.  All problems are collected and reported
+   together, one line each, in the form ``<key.path>: expected <what>, got <repr of given>``, e.g.
+   ``grid.cells: expected an integer >= 4, got 2`` or ``model.limitr: unknown key (did you mean
+   'limiter'?)``.
+
+Type rules (one choice, applied everywhere):
+
+* ``bool`` is never a number.  An ``int`` is accepted where a float is expected (and stored as float).
+* Where an integer is expected (``grid.cells``, ``model.order``, ``monte_carlo.*`` counts and seed), only
+  an integer is accepted: a float such as ``200.0`` is rejected even if integral.
+* NaN and infinities are rejected wherever a float is expected.
+* Strings are never converted to numbers by :func:`config_from_dict`; only the YAML loader turns text into
+  numbers.
+* A scalar ``porosity.sigma`` or ``analysis.T_ig`` is promoted to a one-element tuple; lists are stored as
+  tuples.
+* ``study`` must match ``[A-Za-z0-9_.-]+`` and must not be only dots (it becomes a directory name).
+* Keys that a block's ``type`` makes irrelevant may be absent or null; when present they are still
+  checked (``boundary.<side>.velocity`` for a wall, the uniform keys for a riemann problem, ...).
+"""
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import numbers
+import os
+import re
+import reprlib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import yaml
+
+__all__ = [
+    "DEFAULTS",
+    "ConfigError",
+    "Config",
+    "Model",
+    "Phase",
+    "Materials",
+    "ConfigurationEnergy",
+    "Grid",
+    "Time",
+    "State",
+    "Initial",
+    "Side",
+    "Boundary",
+    "Hotspot",
+    "Reaction",
+    "Field",
+    "Porosity",
+    "MonteCarlo",
+    "Probe",
+    "Analysis",
+    "Output",
+    "load_config",
+    "config_from_dict",
+    "parse_override",
+    "default_config",
+    "yaml_load",
+]
+
+# ----------------------------------------------------------------------------------------------------
+# Defaults: design.md section 3 (the paper study) plus the extension keys.
+# ----------------------------------------------------------------------------------------------------
+
+#: The default configuration (the ``paper`` study of design.md section 3 and physics.md section 11) as a
+#: nested dict of plain YAML values.  Treat it as read-only; the loader always works on a deep copy.
+DEFAULTS: dict[str, Any] = {
+    "study": "paper",
+    "preset": "paper",
+    "model": {
+        "flow": "kapila",
+        "order": 2,
+        "limiter": "minmod",
+        "cfl": 0.5,
+        "star_state": "isentrope",  # extension: isentrope | hugoniot (physics.md 4.2 option)
+    },
+    "materials": {
+        "solid": {"gamma": 5.5, "p_inf": 3.1139e9, "cv": 1212.1, "rho": 1903.0},
+        "gas": {"gamma": 1.4, "p_inf": 0.0, "cv": 718.0, "rho": 1.1606},
+    },
+    "configuration_energy": {"A": 3.0e4, "m": 1.01, "n": 1.4, "alpha_s0": 0.5},
+    "grid": {"length": 0.016, "cells": 200},
+    "time": {"t_end": 34.0e-6, "output_interval": 0.1e-6},
+    "initial": {
+        "type": "uniform",
+        "alpha_s": 0.8,
+        "p": 1.0e5,
+        "u": 0.0,
+        "rho_s": None,  # extension: null = materials.solid.rho
+        "rho_g": None,  # extension: null = materials.gas.rho
+    },
+    "boundary": {
+        "left": {"type": "piston", "velocity": 60.0},
+        "right": {"type": "wall"},
+    },
+    "hotspot": {
+        "conductivity": 0.4538,
+        "profile_exponent": 5,
+        "pore_radius": 7.0e-6,
+        "energy_budget": "auto",  # extension: auto = u_p^2/2 of the left piston, or a float in J/kg
+    },
+    "reaction": {"Z": 5.0e19, "T_activation": 2.65e4, "prefactor": "gas_mass_fraction"},
+    "porosity": {
+        "mean": 0.8,
+        "sigma": [0.01, 0.02, 0.03, 0.04, 0.05],
+        "field": {"type": "white_noise"},
+        "bounds": [0.55, 0.99],
+    },
+    "monte_carlo": {
+        "realizations": 600,
+        "chunk_size": 50,
+        "seed": 20190624,
+        "max_failed_fraction": 0.05,  # extension
+    },
+    "analysis": {
+        "T_ig": [600.0, 650.0, 700.0, 750.0],
+        "probe": {"x": "auto", "t": 20.2e-6, "follow_front": True},
+    },
+    "output": {"fields": ["alpha_s", "p", "u", "T_ps", "rate"], "dtype": "float32"},
+}
+
+# Allowed values of the enumerated keys.
+FLOWS = ("kapila", "kapila_configuration", "finite_rate")
+ORDERS = (1, 2)
+LIMITERS = ("minmod", "vanleer")
+STAR_STATES = ("isentrope", "hugoniot")
+INITIAL_TYPES = ("uniform", "riemann")
+BOUNDARY_TYPES = ("piston", "wall", "transmissive")
+PREFACTORS = ("gas_mass_fraction", "solid_mass_fraction")
+FIELD_TYPES = ("white_noise", "exponential", "gaussian")
+OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs")
+DTYPES = ("float32", "float64")
+
+_PHASE_KEYS = ("gamma", "p_inf", "cv", "rho")
+_STATE_KEYS = ("alpha_s", "rho_s", "rho_g", "u", "p")
+_SIDE_KEYS = ("type", "velocity")
+
+# Every valid key path: a dict is a block, None a leaf.  The single source of truth for unknown-key
+# detection and for checking override paths.
+_SCHEMA: dict[str, Any] = {
+    "study": None,
+    "preset": None,
+    "model": dict.fromkeys(("flow", "order", "limiter", "cfl", "star_state")),
+    "materials": {"solid": dict.fromkeys(_PHASE_KEYS), "gas": dict.fromkeys(_PHASE_KEYS)},
+    "configuration_energy": dict.fromkeys(("A", "m", "n", "alpha_s0")),
+    "grid": dict.fromkeys(("length", "cells")),
+    "time": dict.fromkeys(("t_end", "output_interval")),
+    "initial": {
+        **dict.fromkeys(("type", "alpha_s", "p", "u", "rho_s", "rho_g", "x0")),
+        "left": dict.fromkeys(_STATE_KEYS),
+        "right": dict.fromkeys(_STATE_KEYS),
+    },
+    "boundary": {"left": dict.fromkeys(_SIDE_KEYS), "right": dict.fromkeys(_SIDE_KEYS)},
+    "hotspot": dict.fromkeys(("conductivity", "profile_exponent", "pore_radius", "energy_budget")),
+    "reaction": dict.fromkeys(("Z", "T_activation", "prefactor")),
+    "porosity": {
+        "mean": None,
+        "sigma": None,
+        "field": dict.fromkeys(("type", "correlation_length")),
+        "bounds": None,
+    },
+    "monte_carlo": dict.fromkeys(("realizations", "chunk_size", "seed", "max_failed_fraction")),
+    "analysis": {"T_ig": None, "probe": dict.fromkeys(("x", "t", "follow_front"))},
+    "output": dict.fromkeys(("fields", "dtype")),
+}
+
+# Blocks whose ``type`` selects which other keys matter: a file block with a different type replaces the
+# default block instead of being merged into it.
+_TYPED_BLOCKS = {("initial",), ("boundary", "left"), ("boundary", "right"), ("porosity", "field")}
+
+_STUDY_RE = re.compile(r"[A-Za-z0-9_.-]+")
+
+
+# ----------------------------------------------------------------------------------------------------
+# Errors
+# ----------------------------------------------------------------------------------------------------
+
+
+class ConfigError(Exception):
+    """A configuration that cannot be used.
+
+    Attributes
+    ----------
+    errors : list of str
+        One line per problem, each ``<key.path or file>: <message>``.  ``str(error)`` joins them with
+        newlines, so the CLI can print it to stderr as is.
+    """
+
+    def __init__(self, errors: str | Iterable[str]):
+        if isinstance(errors, str):
+            errors = [errors]
+        self.errors: list[str] = [str(e) for e in errors]
+        super().__init__(self.errors)
+
+    def __str__(self) -> str:
+        return "\n".join(self.errors)
+
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxdict = 4
+_REPR.maxlist = 6
+_REPR.maxtuple = 6
+_REPR.maxset = 6
+_REPR.maxfrozenset = 6
+_REPR.maxstring = 60
+_REPR.maxlong = 40
+_REPR.maxother = 60
+
+
+def _show(value: Any) -> str:
+    """A short, one-line, never-failing repr of a user-supplied value."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a hostile __repr__
+        text = f"<{type(value).__name__}>"
+    return text.replace("\n", "\\n")
+
+
+def _key_text(key: Any) -> str:
+    """A key as it appears in a key path: plain if it is a simple printable string, else its repr."""
+    if isinstance(key, str) and key and key.isprintable() and len(key) <= 60 and ": " not in key:
+        return key
+    return _show(key)
+
+
+def _join(path: str, key: Any) -> str:
+    return f"{path}.{_key_text(key)}" if path else _key_text(key)
+
+
+_MISSING = object()  # a key that is not there
+_MAX_ITEM_ERRORS = 5  # per list, further invalid elements are summarised in one line
+
+
+class _Checker:
+    """Collects error lines while a configuration is validated."""
+
+    def __init__(self) -> None:
+        self.errors: list[str] = []
+
+    def err(self, path: str, what: str, got: Any, hint: str = "") -> None:
+        given = "nothing (the key is missing)" if got is _MISSING else _show(got)
+        self.errors.append(f"{path}: expected {what}, got {given}{hint}")
+
+    def unknown(self, path: str, key: Any, allowed: Iterable[str], suffix: str = "") -> None:
+        allowed = list(allowed)
+        close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+        if close:
+            hint = f"did you mean {close[0]!r}?"
+        else:
+            hint = "valid keys: " + ", ".join(allowed)
+        self.errors.append(f"{_join(path, key)}: unknown key ({hint}){suffix}")
+
+    def block(self, value: Any, path: str, schema: Mapping[str, Any]) -> Mapping | None:
+        """Check that ``value`` is a mapping with only the keys of ``schema``; None if not a mapping."""
+        if not isinstance(value, Mapping):
+            self.err(path, "a mapping with keys " + ", ".join(schema), value)
+            return None
+        for key in value:
+            if not (isinstance(key, str) and key in schema):
+                self.unknown(path, key, schema)
+        return value
+
+
+# ----------------------------------------------------------------------------------------------------
+# Value checks.  Each returns the converted value, or None when the value is missing or invalid (an
+# error is then recorded unless the key is optional and missing/null).
+# ----------------------------------------------------------------------------------------------------
+
+
+def _as_float(v: Any) -> float | None:
+    """A finite float from an int or float (not bool); None otherwise."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        return None
+    try:
+        x = float(v)
+    except (OverflowError, ValueError, TypeError):
+        return None
+    return x if math.isfinite(x) else None
+
+
+def _as_int(v: Any) -> int | None:
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        return None
+    try:
+        return int(v)
+    except (OverflowError, ValueError, TypeError):
+        return None
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _range_text(noun: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    if lo is not None and hi is not None:
+        return f"{noun} in {'(' if lo_open else '['}{_num(lo)}, {_num(hi)}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f"{noun} {'>' if lo_open else '>='} {_num(lo)}"
+    if hi is not None:
+        return f"{noun} {'<' if hi_open else '<='} {_num(hi)}"
+    return noun
+
+
+def _in_range(x: float, lo, hi, lo_open: bool, hi_open: bool) -> bool:
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        return False
+    if hi is not None and (x >= hi if hi_open else x > hi):
+        return False
+    return True
+
+
+def _fetch(d: Mapping, key: str, path: str, optional: bool) -> tuple[str, Any]:
+    """(key path, value); the value is _MISSING if absent, or if null and the key is optional."""
+    p = _join(path, key)
+    v = d.get(key, _MISSING)
+    if optional and v is None:
+        v = _MISSING
+    return p, v
+
+
+def _float(ck: _Checker, d: Mapping, key: str, path: str, lo=None, hi=None, *, lo_open=True,
+           hi_open=True, optional=False, what: str | None = None, noun: str = "a float") -> float | None:
+    what = what or _range_text(noun, lo, hi, lo_open, hi_open)
+    p, v = _fetch(d, key, path, optional)
+    if v is _MISSING:
+        if not optional:
+            ck.err(p, what, v)
+        return None
+    x = _as_float(v)
+    if x is None or not _in_range(x, lo, hi, lo_open, hi_open):
+        ck.err(p, what, v)
+        return None
+    return x
+
+
+def _int(ck: _Checker, d: Mapping, key: str, path: str, lo: int | None = None,
+         choices: tuple[int, ...] | None = None) -> int | None:
+    if choices is not None:
+        what = "one of " + ", ".join(str(c) for c in choices) + " (an integer)"
+    else:
+        what = _range_text("an integer", lo, None, False, True)
+    p, v = _fetch(d, key, path, False)
+    x = None if v is _MISSING else _as_int(v)
+    if x is None or (lo is not None and x < lo) or (choices is not None and x not in choices):
+        ck.err(p, what, v)
+        return None
+    return x
+
+
+def _choice(ck: _Checker, d: Mapping, key: str, path: str, choices: tuple[str, ...]) -> str | None:
+    what = "one of " + ", ".join(repr(c) for c in choices)
+    p, v = _fetch(d, key, path, False)
+    if isinstance(v, str) and v in choices:
+        return v
+    hint = ""
+    if isinstance(v, str):
+        close = difflib.get_close_matches(v, choices, n=1, cutoff=0.6)
+        if close:
+            hint = f" (did you mean {close[0]!r}?)"
+    ck.err(p, what, v, hint)
+    return None
+
+
+def _bool(ck: _Checker, d: Mapping, key: str, path: str) -> bool | None:
+    p, v = _fetch(d, key, path, False)
+    if isinstance(v, bool):
+        return v
+    ck.err(p, "true or false", v)
+    return None
+
+
+def _float_list(ck: _Checker, d: Mapping, key: str, path: str, lo: float, lo_open: bool,
+                increasing: bool = False) -> tuple[float, ...] | None:
+    """A non-empty list of finite floats >= / > lo; a scalar is promoted to a one-element tuple."""
+    elem = _range_text("a float", lo, None, lo_open, True)
+    what = f"a non-empty list of floats {'>' if lo_open else '>='} {_num(lo)}"
+    if increasing:
+        what += ", strictly increasing"
+    p, v = _fetch(d, key, path, False)
+    if v is _MISSING:
+        ck.err(p, what, v)
+        return None
+    if isinstance(v, (list, tuple)):
+        items = list(v)
+    elif _as_float(v) is not None or isinstance(v, numbers.Real) and not isinstance(v, bool):
+        items = [v]
+    else:
+        ck.err(p, what, v)
+        return None
+    if not items:
+        ck.err(p, what, v)
+        return None
+    out: list[float] = []
+    bad = 0
+    for i, item in enumerate(items):
+        x = _as_float(item)
+        if x is None or not _in_range(x, lo, None, lo_open, True):
+            bad += 1
+            if bad <= _MAX_ITEM_ERRORS:
+                ck.err(f"{p}[{i}]", elem, item)
+        else:
+            out.append(x)
+    if bad:
+        if bad > _MAX_ITEM_ERRORS:
+            ck.err(p, what, v, f" ({bad} invalid elements in all)")
+        return None
+    if increasing and any(b <= a for a, b in zip(out, out[1:])):
+        ck.err(p, what, v)
+        return None
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------------------------------
+# The configuration dataclasses
+# ----------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Model:
+    """Flow model and numerics (physics.md sections 1 and 4).
+
+    flow: ``kapila`` (F0) | ``kapila_configuration`` (F1) | ``finite_rate`` (F2); order: 1 | 2 (MUSCL +
+    SSP-RK2); limiter: ``minmod`` | ``vanleer``; cfl in (0, 1]; star_state: ``isentrope`` | ``hugoniot``
+    (phase star states of the HLLC solver).
+    """
+
+    flow: str
+    order: int
+    limiter: str
+    cfl: float
+    star_state: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"flow": self.flow, "order": self.order, "limiter": self.limiter, "cfl": self.cfl,
+                "star_state": self.star_state}
+
+
+@dataclass(frozen=True)
+class Phase:
+    """Stiffened-gas phase: gamma (> 1), p_inf (Pa, >= 0), cv (J/kg/K, > 0), reference rho (kg/m3, > 0)."""
+
+    gamma: float
+    p_inf: float
+    cv: float
+    rho: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"gamma": self.gamma, "p_inf": self.p_inf, "cv": self.cv, "rho": self.rho}
+
+
+@dataclass(frozen=True)
+class Materials:
+    """The two phases: ``solid`` (HMX) and ``gas`` (air in the pores)."""
+
+    solid: Phase
+    gas: Phase
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"solid": self.solid.to_dict(), "gas": self.gas.to_dict()}
+
+
+@dataclass(frozen=True)
+class ConfigurationEnergy:
+    """B_s(alpha_s) parameters (physics.md section 3): A (J/kg, >= 0), m (> 0), n (>= 1), alpha_s0 in [0, 1)."""
+
+    A: float
+    m: float
+    n: float
+    alpha_s0: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"A": self.A, "m": self.m, "n": self.n, "alpha_s0": self.alpha_s0}
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Uniform grid on [0, length] (m, > 0) with ``cells`` (integer >= 4) cells."""
+
+    length: float
+    cells: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"length": self.length, "cells": self.cells}
+
+
+@dataclass(frozen=True)
+class Time:
+    """End time t_end (s, > 0) and output frame interval (s, in (0, t_end])."""
+
+    t_end: float
+    output_interval: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"t_end": self.t_end, "output_interval": self.output_interval}
+
+
+@dataclass(frozen=True)
+class State:
+    """One side of a Riemann problem: alpha_s in (0, 1), phase densities rho_s, rho_g (> 0), u, p (> 0)."""
+
+    alpha_s: float
+    rho_s: float
+    rho_g: float
+    u: float
+    p: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"alpha_s": self.alpha_s, "rho_s": self.rho_s, "rho_g": self.rho_g, "u": self.u,
+                "p": self.p}
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial state.
+
+    ``type == "uniform"``: a uniform bed with alpha_s in (0, 1), p (> 0), u and optional phase densities
+    rho_s, rho_g (None = ``materials.<phase>.rho``).  ``type == "riemann"``: states ``left`` for
+    x < x0 and ``right`` for x > x0, with x0 strictly inside (0, grid.length).  Fields the type does not
+    use are None unless they were given (they are then valid but ignored).
+    """
+
+    type: str
+    alpha_s: float | None = None
+    p: float | None = None
+    u: float | None = None
+    rho_s: float | None = None
+    rho_g: float | None = None
+    x0: float | None = None
+    left: State | None = None
+    right: State | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"type": self.type}
+        uniform = self.type == "uniform"
+        for key in ("alpha_s", "p", "u", "rho_s", "rho_g"):
+            value = getattr(self, key)
+            if uniform or value is not None:
+                d[key] = value
+        for key in ("x0", "left", "right"):
+            value = getattr(self, key)
+            if value is not None:
+                d[key] = value.to_dict() if isinstance(value, State) else value
+        return d
+
+
+@dataclass(frozen=True)
+class Side:
+    """A boundary: type ``piston`` | ``wall`` | ``transmissive``; velocity (m/s) required for a piston,
+    ignored (and None unless given) otherwise."""
+
+    type: str
+    velocity: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"type": self.type}
+        if self.velocity is not None:
+            d["velocity"] = self.velocity
+        return d
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """Left (x = 0) and right (x = length) boundaries."""
+
+    left: Side
+    right: Side
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"left": self.left.to_dict(), "right": self.right.to_dict()}
+
+
+@dataclass(frozen=True)
+class Hotspot:
+    """Pore-surface temperature model (physics.md section 5).
+
+    conductivity lambda_s (W/m/K, > 0), profile_exponent n (>= 1), pore_radius R_g0 (m, > 0) and
+    energy_budget: ``"auto"`` (u_p^2/2 of the left piston, see :attr:`Config.resolved_energy_budget`) or a
+    float in J/kg (> 0) against which the deposited heat E_hs is compared.
+    """
+
+    conductivity: float
+    profile_exponent: float
+    pore_radius: float
+    energy_budget: str | float = "auto"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"conductivity": self.conductivity, "profile_exponent": self.profile_exponent,
+                "pore_radius": self.pore_radius, "energy_budget": self.energy_budget}
+
+
+@dataclass(frozen=True)
+class Reaction:
+    """Arrhenius rate (physics.md 6.1): Z (1/s, >= 0), T_activation (K, > 0), prefactor
+    ``gas_mass_fraction`` | ``solid_mass_fraction``."""
+
+    Z: float
+    T_activation: float
+    prefactor: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"Z": self.Z, "T_activation": self.T_activation, "prefactor": self.prefactor}
+
+
+@dataclass(frozen=True)
+class Field:
+    """Random-field model of the initial porosity: type ``white_noise`` | ``exponential`` | ``gaussian``;
+    correlation_length (m, > 0) required for the correlated types, else None unless given."""
+
+    type: str
+    correlation_length: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"type": self.type}
+        if self.correlation_length is not None:
+            d["correlation_length"] = self.correlation_length
+        return d
+
+
+@dataclass(frozen=True)
+class Porosity:
+    """Random initial alpha_s(x) (physics.md 6.2): mean in (0, 1), the study's standard deviations
+    ``sigma`` (tuple of floats >= 0), the field model and the truncation ``bounds`` (lo, hi) with
+    0 < lo < mean < hi < 1."""
+
+    mean: float
+    sigma: tuple[float, ...]
+    field: Field
+    bounds: tuple[float, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mean": self.mean, "sigma": list(self.sigma), "field": self.field.to_dict(),
+                "bounds": list(self.bounds)}
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """Ensemble size per sigma (``realizations`` >= 1), realizations per workflow task (``chunk_size``
+    >= 1), root ``seed`` (>= 0) and the tolerated fraction of failed realizations (in [0, 1])."""
+
+    realizations: int
+    chunk_size: int
+    seed: int
+    max_failed_fraction: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"realizations": self.realizations, "chunk_size": self.chunk_size, "seed": self.seed,
+                "max_failed_fraction": self.max_failed_fraction}
+
+
+@dataclass(frozen=True)
+class Probe:
+    """The (x_h, t_h) probe: x is ``"auto"`` (on the ensemble-mean front at t) or a position in
+    [0, length]; t in (0, t_end]; follow_front also reports each realization's own front."""
+
+    x: str | float
+    t: float
+    follow_front: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"x": self.x, "t": self.t, "follow_front": self.follow_front}
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Ignition thresholds ``T_ig`` (K; positive, strictly increasing) and the probe."""
+
+    T_ig: tuple[float, ...]
+    probe: Probe
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"T_ig": list(self.T_ig), "probe": self.probe.to_dict()}
+
+
+@dataclass(frozen=True)
+class Output:
+    """Saved fields (non-empty, unique, from ``OUTPUT_FIELDS``) and their dtype (float32 | float64)."""
+
+    fields: tuple[str, ...]
+    dtype: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"fields": list(self.fields), "dtype": self.dtype}
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated, resolved configuration (defaults + file + overrides).  Immutable and comparable.
+
+    Attribute names are the YAML key names.  ``porosity`` is None for a deterministic run.
+    """
+
+    study: str
+    preset: str
+    model: Model
+    materials: Materials
+    configuration_energy: ConfigurationEnergy
+    grid: Grid
+    time: Time
+    initial: Initial
+    boundary: Boundary
+    hotspot: Hotspot
+    reaction: Reaction
+    porosity: Porosity | None
+    monte_carlo: MonteCarlo
+    analysis: Analysis
+    output: Output
+
+    @property
+    def dx(self) -> float:
+        """Cell width ``grid.length / grid.cells`` (m)."""
+        return self.grid.length / self.grid.cells
+
+    def n_chunks(self) -> int:
+        """Number of workflow chunks per sigma: ``ceil(realizations / chunk_size)``."""
+        mc = self.monte_carlo
+        return -(-mc.realizations // mc.chunk_size)
+
+    def chunk_realizations(self, chunk: int) -> range:
+        """Global realization indices of chunk ``chunk`` (0-based); the last chunk may be shorter."""
+        if not 0 <= chunk < self.n_chunks():
+            raise IndexError(f"chunk {chunk} out of range(0, {self.n_chunks()})")
+        mc = self.monte_carlo
+        start = chunk * mc.chunk_size
+        return range(start, min(start + mc.chunk_size, mc.realizations))
+
+    @property
+    def resolved_energy_budget(self) -> float | None:
+        """The energy budget in J/kg: the given float, or for ``"auto"`` u_p^2/2 with u_p the left piston
+        velocity.  None when ``"auto"`` and the left boundary is not a piston (no budget defined)."""
+        budget = self.hotspot.energy_budget
+        if budget != "auto":
+            return float(budget)
+        left = self.boundary.left
+        if left.type != "piston" or left.velocity is None:
+            return None
+        return 0.5 * left.velocity ** 2
+
+    def to_dict(self) -> dict[str, Any]:
+        """The resolved configuration as plain YAML-able values (lists, not tuples), in contract order."""
+        return {
+            "study": self.study,
+            "preset": self.preset,
+            "model": self.model.to_dict(),
+            "materials": self.materials.to_dict(),
+            "configuration_energy": self.configuration_energy.to_dict(),
+            "grid": self.grid.to_dict(),
+            "time": self.time.to_dict(),
+            "initial": self.initial.to_dict(),
+            "boundary": self.boundary.to_dict(),
+            "hotspot": self.hotspot.to_dict(),
+            "reaction": self.reaction.to_dict(),
+            "porosity": None if self.porosity is None else self.porosity.to_dict(),
+            "monte_carlo": self.monte_carlo.to_dict(),
+            "analysis": self.analysis.to_dict(),
+            "output": self.output.to_dict(),
+        }
+
+    def to_yaml(self) -> str:
+        """The resolved configuration as YAML; ``load_config`` of this text gives an equal Config."""
+        return yaml.dump(self.to_dict(), Dumper=_Dumper, sort_keys=False, default_flow_style=False,
+                         allow_unicode=True)
+
+
+class _Dumper(yaml.SafeDumper):
+    """SafeDumper writing lists of scalars in flow style (``sigma: [0.01, 0.02]``)."""
+
+
+def _represent_list(dumper: yaml.SafeDumper, data: list) -> yaml.Node:
+    flow = all(not isinstance(item, (list, tuple, dict)) for item in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_Dumper.add_representer(list, _represent_list)
+
+
+# ----------------------------------------------------------------------------------------------------
+# YAML reading
+# ----------------------------------------------------------------------------------------------------
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's SafeLoader, but ``1e5``, ``3.1139e9`` and ``1.0e5`` are floats (YAML 1.2 style)."""
+
+
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != _FLOAT_TAG]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver(
+    _FLOAT_TAG,
+    re.compile(
+        r"""^(?:[-+]?[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+            |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+            |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
+            |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
+            |[-+]?\.(?:inf|Inf|INF)
+            |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+# The dumper resolves plain scalars like the loader does, so it quotes strings such as '1e5'.
+_Dumper.yaml_implicit_resolvers = _Loader.yaml_implicit_resolvers
+
+
+def yaml_load(text: str) -> Any:
+    """Parse YAML text with the config loader (safe; YAML 1.2 floats).  Raises yaml/other errors as is."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - _Loader is a SafeLoader
+
+
+def _yaml_problem(exc: BaseException, text: str) -> str:
+    """'at line L column C: problem' (1-based) for a YAML error, as one line."""
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    problem = getattr(exc, "problem", None) or getattr(exc, "reason", None)
+    if mark is None and isinstance(getattr(exc, "position", None), int):
+        pos = exc.position
+        line = text.count("\n", 0, pos)
+        column = pos - (text.rfind("\n", 0, pos) + 1)
+    elif mark is not None:
+        line, column = mark.line, mark.column
+    else:
+        line = column = None
+    if not problem:
+        problem = str(exc) or type(exc).__name__
+    problem = " ".join(str(problem).split())
+    if line is None:
+        return problem
+    return f"at line {line + 1} column {column + 1}: {problem}"
+
+
+def _parse_text(text: str, source: str) -> Any:
+    try:
+        return yaml_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{source}: invalid YAML {_yaml_problem(exc, text)}") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: invalid YAML: nested too deeply") from None
+    except Exception as exc:  # a PyYAML constructor bug (e.g. ValueError), never let it escape
+        raise ConfigError(f"{source}: invalid YAML: {' '.join(str(exc).split()) or type(exc).__name__}") from None
+
+
+def _read_file(path: Any) -> tuple[str, Any]:
+    """(display name, parsed YAML document) of a config file; ConfigError for any file problem."""
+    try:
+        fspath = os.fspath(path)
+    except TypeError:
+        raise ConfigError(f"{_show(path)}: expected a path to a config file, got {_show(path)}") from None
+    if isinstance(fspath, bytes):
+        fspath = os.fsdecode(fspath)
+    name = fspath
+    try:
+        with open(fspath, "rb") as fh:
+            raw = fh.read()
+    except OSError as exc:
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        raise ConfigError(f"{name}: cannot read config file: {reason}") from None
+    except ValueError as exc:  # embedded NUL byte in the path
+        raise ConfigError(f"{_show(name)}: cannot read config file: {exc}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{name}: cannot decode config file as UTF-8: invalid byte at offset {exc.start}"
+        ) from None
+    return name, _parse_text(text, name)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Merge and overrides
+# ----------------------------------------------------------------------------------------------------
+
+
+def _merge(default: Any, given: Any, path: tuple[str, ...] = ()) -> Any:
+    """Overlay ``given`` on ``default`` key by key (new dicts; inputs are not modified)."""
+    if not (isinstance(default, Mapping) and isinstance(given, Mapping)):
+        return given
+    if path in _TYPED_BLOCKS and "type" in given:
+        gtype = given["type"]
+        if not (isinstance(gtype, str) and gtype == default.get("type")):
+            return dict(given)
+    out: dict[Any, Any] = {}
+    for key, value in default.items():
+        out[key] = _merge(value, given[key], path + (key,)) if key in given else value
+    for key, value in given.items():
+        if key not in out:
+            out[key] = value
+    return out
+
+
+def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
+    """Split ``"key.path=value"`` into ``(("key", "path"), value)``; the value is parsed as YAML.
+
+    Only the first ``=`` separates; whitespace around the key and its dots is ignored; an empty value is
+    null.  Raises :class:`ConfigError` for a missing ``=``, an empty key segment or unparsable YAML.
+    The key path is not checked against the contract here (that happens when it is applied).
+    """
+    if not isinstance(text, str):
+        raise ConfigError(f"(override): expected a string key.path=value, got {_show(text)}")
+    key, sep, raw = text.partition("=")
+    label = " ".join(key.split()) or "(override)"
+    label = label if label.isprintable() else _show(label)
+    if not sep:
+        raise ConfigError(f"{label}: expected an override of the form key.path=value, got {_show(text)}")
+    keys = tuple(part.strip() for part in key.split("."))
+    if not all(keys):
+        raise ConfigError(f"{label}: expected an override key path like grid.cells, got {_show(text)}")
+    try:
+        value = yaml_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{label}: expected a YAML value in override {_show(text)}, got invalid YAML "
+                          f"{_yaml_problem(exc, raw)}") from None
+    except RecursionError:
+        raise ConfigError(f"{label}: expected a YAML value in override, got one nested too deeply") from None
+    except Exception as exc:
+        raise ConfigError(f"{label}: expected a YAML value in override {_show(text)}, got "
+                          f"{' '.join(str(exc).split()) or type(exc).__name__}") from None
+    return keys, value
+
+
+def _apply_override(ck: _Checker, data: dict, text: Any) -> dict:
+    """Return a copy of ``data`` with one override applied (copy-on-write along its path)."""
+    try:
+        keys, value = parse_override(text)
+    except ConfigError as exc:
+        ck.errors.extend(exc.errors)
+        return data
+    suffix = f" in override {_show(text)}"
+    schema: Any = _SCHEMA
+    for i, key in enumerate(keys):
+        here = ".".join(keys[:i])
+        if not isinstance(schema, dict):
+            ck.errors.append(f"{'.'.join(keys)}: unknown key ({here} is a value, not a block){suffix}")
+            return data
+        if key not in schema:
+            ck.unknown(here, key, schema, suffix)
+            return data
+        schema = schema[key]
+    out = dict(data)
+    cur = out
+    default: Any = DEFAULTS
+    for i, key in enumerate(keys[:-1]):
+        default = default.get(key) if isinstance(default, Mapping) else None
+        nxt = cur.get(key, _MISSING)
+        if nxt is _MISSING or nxt is None:
+            nxt = copy.deepcopy(default) if isinstance(default, Mapping) else {}
+        elif isinstance(nxt, Mapping):
+            nxt = dict(nxt)
+        else:
+            ck.err(".".join(keys[: i + 1]), f"a mapping (to apply override {_show(text)})", nxt)
+            return data
+        cur[key] = nxt
+        cur = nxt
+    old = cur.get(keys[-1])
+    if isinstance(value, Mapping) and isinstance(old, Mapping):
+        value = _merge(old, value, keys)  # a block override merges, like a file over the defaults
+    cur[keys[-1]] = value
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------
+# Validation: one builder per block
+# ----------------------------------------------------------------------------------------------------
+
+
+def _check_study(ck: _Checker, d: Mapping) -> tuple[str | None, str | None]:
+    study = d.get("study", _MISSING)
+    ok_study = (isinstance(study, str) and _STUDY_RE.fullmatch(study) is not None
+                and set(study) != {"."})
+    if not ok_study:
+        ck.err("study", "a non-empty name of letters, digits, '_', '.' or '-' (a directory name)", study)
+    preset = d.get("preset", _MISSING)
+    ok_preset = isinstance(preset, str) and preset.strip() != ""
+    if not ok_preset:
+        ck.err("preset", "a non-empty string", preset)
+    return (study if ok_study else None), (preset if ok_preset else None)
+
+
+def _check_model(ck: _Checker, v: Any) -> Model | None:
+    d = ck.block(v, "model", _SCHEMA["model"])
+    if d is None:
+        return None
+    values = (
+        _choice(ck, d, "flow", "model", FLOWS),
+        _int(ck, d, "order", "model", choices=ORDERS),
+        _choice(ck, d, "limiter", "model", LIMITERS),
+        _float(ck, d, "cfl", "model", 0.0, 1.0, hi_open=False),
+        _choice(ck, d, "star_state", "model", STAR_STATES),
+    )
+    return None if None in values else Model(*values)
+
+
+def _check_phase(ck: _Checker, v: Any, path: str) -> Phase | None:
+    d = ck.block(v, path, _SCHEMA["materials"]["solid"])
+    if d is None:
+        return None
+    values = (
+        _float(ck, d, "gamma", path, 1.0),
+        _float(ck, d, "p_inf", path, 0.0, lo_open=False),
+        _float(ck, d, "cv", path, 0.0),
+        _float(ck, d, "rho", path, 0.0),
+    )
+    return None if None in values else Phase(*values)
+
+
+def _check_materials(ck: _Checker, v: Any) -> Materials | None:
+    d = ck.block(v, "materials", _SCHEMA["materials"])
+    if d is None:
+        return None
+    solid = _check_phase(ck, d.get("solid", _MISSING), "materials.solid")
+    gas = _check_phase(ck, d.get("gas", _MISSING), "materials.gas")
+    return None if solid is None or gas is None else Materials(solid, gas)
+
+
+def _check_configuration_energy(ck: _Checker, v: Any) -> ConfigurationEnergy | None:
+    path = "configuration_energy"
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    values = (
+        _float(ck, d, "A", path, 0.0, lo_open=False),
+        _float(ck, d, "m", path, 0.0),
+        _float(ck, d, "n", path, 1.0, lo_open=False),
+        _float(ck, d, "alpha_s0", path, 0.0, 1.0, lo_open=False),
+    )
+    return None if None in values else ConfigurationEnergy(*values)
+
+
+def _check_grid(ck: _Checker, v: Any) -> Grid | None:
+    d = ck.block(v, "grid", _SCHEMA["grid"])
+    if d is None:
+        return None
+    length = _float(ck, d, "length", "grid", 0.0)
+    cells = _int(ck, d, "cells", "grid", lo=4)
+    return None if length is None or cells is None else Grid(length, cells)
+
+
+def _check_time(ck: _Checker, v: Any) -> Time | None:
+    d = ck.block(v, "time", _SCHEMA["time"])
+    if d is None:
+        return None
+    t_end = _float(ck, d, "t_end", "time", 0.0)
+    if t_end is None:
+        interval = _float(ck, d, "output_interval", "time", 0.0)
+    else:
+        interval = _float(ck, d, "output_interval", "time", 0.0, t_end, hi_open=False,
+                          what=f"a float in (0, time.t_end = {_num(t_end)}]")
+    return None if t_end is None or interval is None else Time(t_end, interval)
+
+
+def _check_state(ck: _Checker, v: Any, path: str, optional: bool) -> State | None | object:
+    """A Riemann state; None if invalid, _MISSING if optional and absent/null."""
+    if optional and (v is _MISSING or v is None):
+        return _MISSING
+    d = ck.block(v, path, _SCHEMA["initial"]["left"])
+    if d is None:
+        return None
+    values = (
+        _float(ck, d, "alpha_s", path, 0.0, 1.0),
+        _float(ck, d, "rho_s", path, 0.0),
+        _float(ck, d, "rho_g", path, 0.0),
+        _float(ck, d, "u", path),
+        _float(ck, d, "p", path, 0.0),
+    )
+    return None if None in values else State(*values)
+
+
+def _check_initial(ck: _Checker, v: Any, length: float | None) -> Initial | None:
+    path = "initial"
+    d = ck.block(v, path, _SCHEMA["initial"])
+    if d is None:
+        return None
+    kind = _choice(ck, d, "type", path, INITIAL_TYPES)
+    uniform_optional = kind != "uniform"
+    riemann_optional = kind != "riemann"
+    ok = kind is not None
+
+    def opt_float(key, lo=None, hi=None, optional=True):
+        nonlocal ok
+        given = d.get(key) is not None
+        x = _float(ck, d, key, path, lo, hi, optional=optional)
+        if x is None and (given or not optional):
+            ok = False
+        return x
+
+    alpha_s = opt_float("alpha_s", 0.0, 1.0, uniform_optional)
+    p = opt_float("p", 0.0, None, uniform_optional)
+    u = opt_float("u", None, None, uniform_optional)
+    rho_s = opt_float("rho_s", 0.0)
+    rho_g = opt_float("rho_g", 0.0)
+
+    if length is not None:
+        x0 = _float(ck, d, "x0", path, 0.0, length, optional=riemann_optional,
+                    what=f"a float strictly inside (0, grid.length = {_num(length)})")
+    else:
+        x0 = _float(ck, d, "x0", path, optional=riemann_optional)
+    if x0 is None and (d.get("x0") is not None or not riemann_optional):
+        ok = False
+
+    states = []
+    for side in ("left", "right"):
+        s = _check_state(ck, d.get(side, _MISSING), f"{path}.{side}", riemann_optional)
+        if s is None:
+            ok = False
+        states.append(None if s is _MISSING else s)
+    if not ok:
+        return None
+    return Initial(kind, alpha_s, p, u, rho_s, rho_g, x0, states[0], states[1])
+
+
+def _check_side(ck: _Checker, v: Any, path: str) -> Side | None:
+    d = ck.block(v, path, _SCHEMA["boundary"]["left"])
+    if d is None:
+        return None
+    kind = _choice(ck, d, "type", path, BOUNDARY_TYPES)
+    optional = kind != "piston"
+    velocity = _float(ck, d, "velocity", path, optional=optional,
+                      what="a float (m/s)" + ("" if optional else ", required for a piston"))
+    if kind is None or (velocity is None and (not optional or d.get("velocity") is not None)):
+        return None
+    return Side(kind, velocity)
+
+
+def _check_boundary(ck: _Checker, v: Any) -> Boundary | None:
+    d = ck.block(v, "boundary", _SCHEMA["boundary"])
+    if d is None:
+        return None
+    left = _check_side(ck, d.get("left", _MISSING), "boundary.left")
+    right = _check_side(ck, d.get("right", _MISSING), "boundary.right")
+    return None if left is None or right is None else Boundary(left, right)
+
+
+def _check_hotspot(ck: _Checker, v: Any) -> Hotspot | None:
+    path = "hotspot"
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    conductivity = _float(ck, d, "conductivity", path, 0.0)
+    exponent = _float(ck, d, "profile_exponent", path, 1.0, lo_open=False)
+    radius = _float(ck, d, "pore_radius", path, 0.0)
+    raw = d.get("energy_budget", _MISSING)
+    budget: str | float | None
+    if isinstance(raw, str) and raw == "auto":
+        budget = "auto"
+    else:
+        budget = _as_float(raw)
+        if budget is None or budget <= 0:
+            ck.err("hotspot.energy_budget", "'auto' or a float > 0 (J/kg)", raw)
+            budget = None
+    values = (conductivity, exponent, radius, budget)
+    return None if None in values else Hotspot(*values)
+
+
+def _check_reaction(ck: _Checker, v: Any) -> Reaction | None:
+    path = "reaction"
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    values = (
+        _float(ck, d, "Z", path, 0.0, lo_open=False),
+        _float(ck, d, "T_activation", path, 0.0),
+        _choice(ck, d, "prefactor", path, PREFACTORS),
+    )
+    return None if None in values else Reaction(*values)
+
+
+def _check_field(ck: _Checker, v: Any) -> Field | None:
+    path = "porosity.field"
+    d = ck.block(v, path, _SCHEMA["porosity"]["field"])
+    if d is None:
+        return None
+    kind = _choice(ck, d, "type", path, FIELD_TYPES)
+    optional = kind == "white_noise" or kind is None
+    what = "a float > 0 (m)" + ("" if optional else f", required for type {kind!r}")
+    corr = _float(ck, d, "correlation_length", path, 0.0, optional=optional, what=what)
+    if kind is None or (corr is None and (not optional or d.get("correlation_length") is not None)):
+        return None
+    return Field(kind, corr)
+
+
+def _check_porosity(ck: _Checker, v: Any) -> Porosity | None | object:
+    """Porosity, or _MISSING for a deterministic run (null), or None if invalid."""
+    path = "porosity"
+    if v is None:
+        return _MISSING
+    if not isinstance(v, Mapping):
+        ck.err(path, "a mapping with keys mean, sigma, field, bounds, or null (deterministic run)", v)
+        return None
+    d = ck.block(v, path, _SCHEMA[path])
+    mean = _float(ck, d, "mean", path, 0.0, 1.0)
+    sigma = _float_list(ck, d, "sigma", path, 0.0, lo_open=False)
+    field = _check_field(ck, d.get("field", _MISSING))
+    raw = d.get("bounds", _MISSING)
+    mean_text = "porosity.mean" if mean is None else f"porosity.mean = {_num(mean)}"
+    what = f"two floats [lo, hi] with 0 < lo < {mean_text} < hi < 1"
+    bounds = None
+    if isinstance(raw, (list, tuple)) and len(raw) == 2:
+        lo, hi = _as_float(raw[0]), _as_float(raw[1])
+        if lo is not None and hi is not None and 0.0 < lo < hi < 1.0 and (
+                mean is None or lo < mean < hi):
+            bounds = (lo, hi)
+    if bounds is None:
+        ck.err("porosity.bounds", what, raw)
+    values = (mean, sigma, field, bounds)
+    return None if None in values else Porosity(*values)
+
+
+def _check_monte_carlo(ck: _Checker, v: Any) -> MonteCarlo | None:
+    path = "monte_carlo"
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    values = (
+        _int(ck, d, "realizations", path, lo=1),
+        _int(ck, d, "chunk_size", path, lo=1),
+        _int(ck, d, "seed", path, lo=0),
+        _float(ck, d, "max_failed_fraction", path, 0.0, 1.0, lo_open=False, hi_open=False),
+    )
+    return None if None in values else MonteCarlo(*values)
+
+
+def _check_analysis(ck: _Checker, v: Any, length: float | None, t_end: float | None) -> Analysis | None:
+    path = "analysis"
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    t_ig = _float_list(ck, d, "T_ig", path, 0.0, lo_open=True, increasing=True)
+    ppath = "analysis.probe"
+    pd = ck.block(d.get("probe", _MISSING), ppath, _SCHEMA[path]["probe"])
+    probe = None
+    if pd is not None:
+        raw_x = pd.get("x", _MISSING)
+        if isinstance(raw_x, str) and raw_x == "auto":
+            x: str | float | None = "auto"
+        else:
+            x = _as_float(raw_x)
+            if x is None or (length is not None and not 0.0 <= x <= length):
+                what = "'auto' or a float in [0, " + (
+                    "grid.length]" if length is None else f"grid.length = {_num(length)}]")
+                ck.err("analysis.probe.x", what, raw_x)
+                x = None
+        if t_end is None:
+            t = _float(ck, pd, "t", ppath, 0.0)
+        else:
+            t = _float(ck, pd, "t", ppath, 0.0, t_end, hi_open=False,
+                       what=f"a float in (0, time.t_end = {_num(t_end)}]")
+        follow = _bool(ck, pd, "follow_front", ppath)
+        if None not in (x, t, follow):
+            probe = Probe(x, t, follow)
+    return None if t_ig is None or probe is None else Analysis(t_ig, probe)
+
+
+def _check_output(ck: _Checker, v: Any) -> Output | None:
+    path = "output"
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    raw = d.get("fields", _MISSING)
+    what = "a non-empty list of unique names from " + ", ".join(OUTPUT_FIELDS)
+    fields = None
+    if isinstance(raw, (list, tuple)) and raw:
+        bad = 0
+        for i, name in enumerate(raw):
+            if not (isinstance(name, str) and name in OUTPUT_FIELDS):
+                bad += 1
+                if bad > _MAX_ITEM_ERRORS:
+                    continue
+                hint = ""
+                if isinstance(name, str):
+                    close = difflib.get_close_matches(name, OUTPUT_FIELDS, n=1, cutoff=0.6)
+                    hint = f" (did you mean {close[0]!r}?)" if close else ""
+                ck.err(f"output.fields[{i}]", "one of " + ", ".join(OUTPUT_FIELDS), name, hint)
+        if bad > _MAX_ITEM_ERRORS:
+            ck.err("output.fields", what, raw, f" ({bad} invalid elements in all)")
+        if not bad:
+            if len(set(raw)) != len(raw):
+                ck.err("output.fields", what, raw, " (duplicates)")
+            else:
+                fields = tuple(raw)
+    else:
+        ck.err("output.fields", what, raw)
+    dtype = _choice(ck, d, "dtype", path, DTYPES)
+    return None if fields is None or dtype is None else Output(fields, dtype)
+
+
+def _validate(ck: _Checker, d: Mapping) -> Config | None:
+    for key in d:
+        if not (isinstance(key, str) and key in _SCHEMA):
+            ck.unknown("", key, _SCHEMA)
+    study, preset = _check_study(ck, d)
+    model = _check_model(ck, d.get("model", _MISSING))
+    materials = _check_materials(ck, d.get("materials", _MISSING))
+    energy = _check_configuration_energy(ck, d.get("configuration_energy", _MISSING))
+    grid = _check_grid(ck, d.get("grid", _MISSING))
+    time = _check_time(ck, d.get("time", _MISSING))
+    length = grid.length if grid is not None else None
+    t_end = time.t_end if time is not None else None
+    initial = _check_initial(ck, d.get("initial", _MISSING), length)
+    boundary = _check_boundary(ck, d.get("boundary", _MISSING))
+    hotspot = _check_hotspot(ck, d.get("hotspot", _MISSING))
+    reaction = _check_reaction(ck, d.get("reaction", _MISSING))
+    porosity = _check_porosity(ck, d.get("porosity", _MISSING))
+    monte_carlo = _check_monte_carlo(ck, d.get("monte_carlo", _MISSING))
+    analysis = _check_analysis(ck, d.get("analysis", _MISSING), length, t_end)
+    output = _check_output(ck, d.get("output", _MISSING))
+    if ck.errors:
+        return None
+    parts = (study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
+             reaction, porosity, monte_carlo, analysis, output)
+    if any(part is None for part in parts):  # pragma: no cover - every None path records an error
+        ck.errors.append("<config>: expected a valid configuration, got an invalid block")
+        return None
+    return Config(study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
+                  reaction, None if porosity is _MISSING else porosity, monte_carlo, analysis, output)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Public entry points
+# ----------------------------------------------------------------------------------------------------
+
+
+def _override_list(overrides: Any) -> list[Any]:
+    if overrides is None:
+        return []
+    if isinstance(overrides, (str, bytes)):
+        return [overrides]
+    try:
+        return list(overrides)
+    except TypeError:
+        raise ConfigError(f"(override): expected a list of key.path=value strings, got {_show(overrides)}") from None
+
+
+def _resolve(data: Any, overrides: Any, source: str) -> Config:
+    if not isinstance(data, Mapping):
+        what = "an empty document" if data is None else _show(data)
+        raise ConfigError(f"{source}: expected a mapping of config keys at the top level, got {what}")
+    ck = _Checker()
+    overrides = _override_list(overrides)
+    try:
+        merged = _merge(copy.deepcopy(DEFAULTS), data)
+        for text in overrides:
+            merged = _apply_override(ck, merged, text)
+        config = _validate(ck, merged)
+    except ConfigError:
+        raise
+    except RecursionError:
+        raise ConfigError(f"{source}: expected a configuration, got one nested too deeply") from None
+    except Exception as exc:  # pragma: no cover - the contract: nothing but ConfigError escapes
+        raise ConfigError(f"{source}: internal error while validating the config: {_show(exc)}") from None
+    if ck.errors or config is None:
+        raise ConfigError(ck.errors)
+    return config
+
+
+def config_from_dict(d: Mapping[str, Any], overrides: Iterable[str] = ()) -> Config:
+    """Build a validated :class:`Config` from a nested mapping (e.g. a parsed YAML file).
+
+    ``d`` overlays :data:`DEFAULTS` (deep merge, see the module docstring), then each override string
+    ``"key.path=value"`` is applied in order, then everything is validated.  ``d`` is not modified.
+
+    Raises
+    ------
+    ConfigError
+        Listing every problem found, one line each; never any other exception.
+    """
+    return _resolve(d, overrides, "<config>")
+
+
+def load_config(path: str | os.PathLike, overrides: Iterable[str] = ()) -> Config:
+    """Read, merge over the defaults, override and validate the YAML config file at ``path``.
+
+    Raises
+    ------
+    ConfigError
+        For an unreadable, undecodable or invalid-YAML file, a top level that is not a mapping, bad
+        overrides, or invalid values (all of them, one line each); never any other exception.
+    """
+    name, data = _read_file(path)
+    return _resolve(data, overrides, name)
+
+
+def default_config() -> Config:
+    """The default (paper) configuration as a :class:`Config`."""
+    return config_from_dict({})
+
