@@ -1,0 +1,84 @@
+# hotspots workflow: sigma sweep x realization chunks -> per-sigma products -> summary -> figures.
+# Wiring only; every rule calls a `hotspots` verb.  Default study: configs/paper.yaml.
+#   snakemake --cores 2                                   # the paper study
+#   snakemake --cores 2 --configfile configs/quick.yaml   # another study
+#   snakemake --cores 2 --config 'set=["grid.cells=400"]' # dotted overrides, like `hotspots -s`
+from pipeline.workflow import FIGURES, resolve
+
+CFG, CONFIG = resolve(config)
+OUT = f"results/{CFG.study}"
+SIGMAS = range(len(CFG.porosity.sigma))
+CHUNKS = range(CFG.n_chunks())
+
+
+report: "pipeline/report/workflow.rst"
+
+
+rule all:
+    input:
+        f"{OUT}/products/summary.nc",
+        expand(f"{OUT}/figures/{{name}}", name=FIGURES),
+
+
+rule warmup:
+    input:
+        CONFIG,
+    output:
+        f"{OUT}/.numba_warm",
+    log:
+        f"{OUT}/logs/warmup.log",
+    shell:
+        "hotspots warmup {input} -o {output} 2> {log}"
+
+
+rule chunk:
+    input:
+        config=CONFIG,
+        warm=f"{OUT}/.numba_warm",
+    output:
+        f"{OUT}/sigma_{{s}}/chunk_{{c}}.nc",
+    log:
+        f"{OUT}/logs/chunk_s{{s}}_c{{c}}.log",
+    benchmark:
+        f"{OUT}/benchmarks/chunk_s{{s}}_c{{c}}.tsv"
+    threads: 1
+    shell:
+        "NUMBA_NUM_THREADS=1 hotspots run-chunk {input.config} --sigma-index {wildcards.s} --chunk {wildcards.c} "
+        "-o {output} 2> {log}"
+
+
+rule reduce:
+    input:
+        config=CONFIG,
+        chunks=lambda w: expand(f"{OUT}/sigma_{w.s}/chunk_{{c}}.nc", c=CHUNKS),
+    output:
+        f"{OUT}/products/sigma_{{s}}.nc",
+    log:
+        f"{OUT}/logs/reduce_s{{s}}.log",
+    shell:
+        "hotspots reduce {input.config} --sigma-index {wildcards.s} -o {output} {input.chunks} 2> {log}"
+
+
+rule summarize:
+    input:
+        config=CONFIG,
+        products=expand(f"{OUT}/products/sigma_{{s}}.nc", s=SIGMAS),
+    output:
+        f"{OUT}/products/summary.nc",
+    log:
+        f"{OUT}/logs/summarize.log",
+    shell:
+        "hotspots summarize {input.config} -o {output} {input.products} 2> {log}"
+
+
+rule figures:
+    input:
+        config=CONFIG,
+        summary=f"{OUT}/products/summary.nc",
+        products=expand(f"{OUT}/products/sigma_{{s}}.nc", s=SIGMAS),
+    output:
+        [report(f"{OUT}/figures/{name}", category="Figures", caption="pipeline/report/figure.rst") for name in FIGURES],
+    log:
+        f"{OUT}/logs/figures.log",
+    shell:
+        "hotspots figures {input.config} --out-dir {OUT}/figures --summary {input.summary} {input.products} 2> {log}"

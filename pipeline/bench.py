@@ -1,0 +1,169 @@
+"""Grind-time benchmark (`hotspots bench`) and kernel warm-up (`hotspots warmup`).
+
+The benchmark runs the paper problem (physics.md 11: PHYS HMX-air, piston 60 m/s into a 1.6 cm bed,
+white-noise alpha_s, configuration energy A = 3e4 J/kg) for a fixed number of time steps and reports
+
+* ``ns_per_cell_step``: wall time / (cells * steps * realizations), in ns, i.e. the cost of one cell of one
+  realization advanced by one full time step;
+* ``ns_per_cell_eq_rhs``: wall time / (cells * NVAR * rhs evaluations * realizations), with
+  rhs evaluations = steps * order (one per Runge-Kutta stage), a scheme-independent grind time;
+
+for three model variants (first order without the hot-spot model, second order without it, and the full
+second-order model with the hot-spot model and four residence-time thresholds) and each thread count.
+Every kernel is compiled (or loaded from the Numba cache) before timing; the best of three repeats is kept.
+"""
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+import time
+
+import numpy as np
+
+from solver import state as S
+from solver.initial import conserved_state
+from solver.integrate import integrate
+from solver.params import Params
+
+# the paper problem (physics.md 11), SI units
+PAPER = dict(
+    g1=5.5, pi1=3.1139e9, cv1=1212.1, rho_s=1903.0,  # HMX
+    g2=1.4, pi2=0.0, cv2=718.0, rho_g=1.1606,  # air
+    length=0.016, v_piston=60.0, p0=1.0e5,
+    alpha_mean=0.8, alpha_sigma=0.03, alpha_bounds=(0.55, 0.99),
+    A_B=3.0e4, m_B=1.01, n_B=1.4, a0_B=0.5,
+    conductivity=0.4538, n_prof=5.0, R_g0=7.0e-6, Z=5.0e19, T_act=2.65e4,
+    T_ig=(600.0, 650.0, 700.0, 750.0),
+)
+# the benchmark fixes the step count through t_end = steps * cfl dx / C_EST (the bed's frozen sound speed
+# is about 3000 m/s; the actual step count is measured and used)
+C_EST = 3000.0
+VARIANTS = {"first_order": (1, 0), "second_order": (2, 0), "full": (2, 1)}  # name: (order, hotspot)
+FIELDS = (S.F_ALPHA_S, S.F_P, S.F_T_PS, S.F_RATE)
+
+
+def paper_params(cells: int, order: int = 2, hotspot: int = 1) -> Params:
+    """Solver parameters of the paper problem on ``cells`` cells (MUSCL + SSP-RK2 CFL 0.5, Euler CFL 0.8)."""
+    P = PAPER
+    return Params(
+        g1=P["g1"], pi1=P["pi1"], cv1=P["cv1"], g2=P["g2"], pi2=P["pi2"], cv2=P["cv2"],
+        dx=P["length"] / cells, cfl=0.5 if order == 2 else 0.8, order=order, limiter=S.LIMITER_CODES["minmod"],
+        star=S.STAR_CODES["isentrope"], bc_left=S.BC_PISTON, v_left=P["v_piston"], bc_right=S.BC_WALL,
+        v_right=0.0, hotspot=hotspot, A_B=P["A_B"], m_B=P["m_B"], n_B=P["n_B"], a0_B=P["a0_B"],
+        conductivity=P["conductivity"], n_prof=P["n_prof"], p_ref=P["p0"], rho_s_ref=P["rho_s"],
+        Z=P["Z"], T_act=P["T_act"], prefactor=S.PREFACTOR_CODES["gas_mass_fraction"],
+    )
+
+
+def paper_state(prm: Params, cells: int, realizations: int, seed: int = 1) -> np.ndarray:
+    """Initial conserved state: alpha_s = 0.8 + N(0, 0.03^2) white noise, clipped to the bounds (the
+    workflow resamples instead; clipping is enough for timing), at rest at 1 bar."""
+    P = PAPER
+    rng = np.random.default_rng(seed)
+    a = np.clip(P["alpha_mean"] + P["alpha_sigma"] * rng.standard_normal((cells, realizations)),
+                *P["alpha_bounds"])
+    n_pores = (1.0 - P["alpha_mean"]) / (4.0 / 3.0 * math.pi * P["R_g0"] ** 3)
+    return conserved_state(a, P["rho_s"], P["rho_g"], 0.0, P["p0"], n_pores, prm)
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _time_variant(prm, U0, times, threads, repeats):
+    """Best wall time of ``repeats`` runs and the total number of (realization) steps taken."""
+    T_ig = np.asarray(PAPER["T_ig"])
+    best = math.inf
+    steps = 0
+    for _ in range(repeats):
+        U = U0.copy()
+        t0 = time.perf_counter()
+        out = integrate(U, times, prm, FIELDS, T_ig, threads=threads)
+        wall = time.perf_counter() - t0
+        if np.any(out["status"] != 0):
+            raise RuntimeError(f"benchmark run failed: status {out['status']}")
+        best = min(best, wall)
+        steps = int(out["steps"].sum())
+    return best, steps
+
+
+def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, file=None):
+    """Time the three model variants on the paper problem; print one JSON object and return it as a dict."""
+    import numba
+
+    threads = [int(t) for t in threads]
+    file = sys.stdout if file is None else file
+    result = {"cells": int(cells), "realizations": int(realizations), "steps": None,
+              "ns_per_cell_step": {}, "ns_per_cell_eq_rhs": {}, "compile_s": None}
+    compile_s = 0.0
+    steps_taken = {}
+    for name, (order, hotspot) in VARIANTS.items():
+        prm = paper_params(cells, order, hotspot)
+        U0 = paper_state(prm, cells, realizations)
+        t_end = steps * prm.cfl * prm.dx / C_EST
+        times = np.array([0.0, t_end])
+        # warm: compile (or load from the cache) the serial and the parallel entry points
+        t0 = time.perf_counter()
+        for n in sorted(set(threads)):
+            integrate(U0[:, :, : min(2, realizations)].copy(), np.array([0.0, 3 * t_end / steps]), prm, FIELDS,
+                      np.asarray(PAPER["T_ig"]), threads=n)
+        compile_s += time.perf_counter() - t0
+        per_step, per_rhs = {}, {}
+        for n in threads:
+            wall, total_steps = _time_variant(prm, U0, times, n, repeats)
+            per_step[str(n)] = 1e9 * wall / (cells * total_steps)
+            per_rhs[str(n)] = 1e9 * wall / (cells * S.NVAR * total_steps * order)
+        steps_taken[name] = total_steps / realizations
+        result["ns_per_cell_step"][name] = per_step
+        result["ns_per_cell_eq_rhs"][name] = per_rhs
+    result["steps"] = steps_taken["full"] if len(set(steps_taken.values())) == 1 else steps_taken
+    result["compile_s"] = compile_s
+    result["cpu"] = _cpu_model()
+    result["cores"] = _cores()
+    result["numba"] = numba.__version__
+    result["numpy"] = np.__version__
+    try:
+        result["threading_layer"] = numba.threading_layer()
+    except ValueError:  # no parallel region ran (threads == [1])
+        result["threading_layer"] = None
+    print(json.dumps(result), file=file, flush=True)
+    return result
+
+
+def _cores():
+    try:
+        import os
+
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        import os
+
+        return os.cpu_count()
+
+
+def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3) -> None:
+    """Compile every kernel that the runs of ``cfg`` need (serial and threaded entry points) on a tiny
+    problem with the config's own parameter types, so that the Numba cache is filled before a workflow
+    fans out."""
+    from .simulate import FIELD_CODE, initial_state, solver_params
+
+    prm = solver_params(cfg)
+    U = initial_state(cfg, prm)
+    keep = list(range(S.NG + min(cells, cfg.grid.cells))) + list(range(U.shape[1] - S.NG, U.shape[1]))
+    U = np.ascontiguousarray(np.repeat(U[:, keep, :1], realizations, axis=2))
+    field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
+    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    times = np.array([0.0, steps * prm.cfl * prm.dx / C_EST])
+    import numba
+
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        integrate(U.copy(), times, prm, field_ids, T_ig, threads=threads)
