@@ -93,6 +93,16 @@ def _check_inputs(paths):
             raise BadInput(f"{f}: cannot read input file")
 
 
+def _write(ds, path, dtype):
+    """write_netcdf with OS errors (permissions, full disk) reported as bad input; nothing is left behind."""
+    from .simulate import write_netcdf
+
+    try:
+        write_netcdf(ds, path, dtype)
+    except OSError as e:
+        raise BadInput(f"{path}: cannot write: {e.strerror or e}") from None
+
+
 def _progress(msg):
     print(f"[hotspots] {msg}", file=sys.stderr, flush=True)
 
@@ -137,7 +147,7 @@ def _dispatch(args, cfg):
             Path(args.output).write_text("numba kernels compiled\n")
         return 0
     if args.verb == "simulate":
-        from .simulate import deterministic_dataset, sample_fields, write_netcdf
+        from .simulate import deterministic_dataset, sample_fields
 
         _check_output(args.output)
         alpha = None
@@ -159,11 +169,11 @@ def _dispatch(args, cfg):
         except NumericalFailure as e:
             print(f"numerical failure: {e}", file=sys.stderr)
             return EXIT_NUMERICAL
-        write_netcdf(ds, args.output, cfg.output.dtype)
+        _write(ds, args.output, cfg.output.dtype)
         _progress(f"wrote {args.output} ({int(ds['steps'])} steps, {ds.attrs['wall_time_s']:.2f} s)")
         return 0
     if args.verb == "run-chunk":
-        from .simulate import chunk_dataset, write_netcdf
+        from .simulate import chunk_dataset
 
         _check_output(args.output)
         try:
@@ -171,7 +181,7 @@ def _dispatch(args, cfg):
         except ValueError as e:
             raise BadInput(str(e)) from None
         n_fail = int((ds["status"] != 0).sum())
-        write_netcdf(ds, args.output, cfg.output.dtype)
+        _write(ds, args.output, cfg.output.dtype)
         _progress(f"chunk sigma[{args.sigma_index}] = {float(ds.sigma):g}, chunk {args.chunk}: "
                   f"{ds.sizes['realization']} realizations, {n_fail} failed, {ds.attrs['wall_time_s']:.1f} s "
                   f"-> {args.output}")

@@ -263,6 +263,15 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     return out
 
 
+def _write(ds, output) -> bool:
+    try:
+        write_netcdf(ds, output, "float64")
+    except OSError as e:
+        print(f"error: {output}: cannot write: {e.strerror or e}", file=sys.stderr)
+        return False
+    return True
+
+
 def reduce_sigma(cfg, sigma_index, files, output) -> int:
     """CLI entry of ``hotspots reduce``: returns the exit code."""
     try:
@@ -283,7 +292,8 @@ def reduce_sigma(cfg, sigma_index, files, output) -> int:
     except ReductionError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    write_netcdf(out, output, "float64")
+    if not _write(out, output):
+        return 2
     print(f"[hotspots] reduce sigma[{sigma_index}] = {float(out.sigma):g}: {int(out.n_realizations)} realizations, "
           f"{int(out.n_failed)} failed -> {output}", file=sys.stderr)
     return 0
@@ -315,6 +325,7 @@ def summarize(cfg, files, output) -> int:
     s.attrs["probe_rule"] = parts[0].attrs.get("probe_rule", "")
     s.attrs["energy_budget_note"] = ("energy_budget_exceeded = 1 means the hot-spot model deposited more heat than the "
                                      "shock delivers (u_p^2/2): the preset is not energy-consistent")
-    write_netcdf(s, output, "float64")
+    if not _write(s, output):
+        return 2
     print(f"[hotspots] summary over {len(parts)} sigma values -> {output}", file=sys.stderr)
     return 0

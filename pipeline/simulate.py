@@ -118,9 +118,21 @@ def energy_budget(cfg) -> float:
     return 0.5 * float(v or 0.0) ** 2
 
 
-def _run(cfg, alpha_s, threads=1):
+INJECT_ENV = "HOTSPOTS_INJECT_FAILURE"
+
+
+def _injected(label) -> bool:
+    """Fault injection for the robustness tests: HOTSPOTS_INJECT_FAILURE="1:7,0:3,deterministic" names
+    (sigma_index:realization) pairs, or deterministic runs, whose initial state is made inadmissible."""
+    return label in {s.strip() for s in os.environ.get(INJECT_ENV, "").split(",") if s.strip()}
+
+
+def _run(cfg, alpha_s, threads=1, labels=None):
     prm = solver_params(cfg)
     U = initial_state(cfg, prm, alpha_s)
+    for k, label in enumerate(labels or []):
+        if _injected(label):
+            U[S.A_S, S.NG + cfg.grid.cells // 2, k] = 1.5  # alpha_s outside (0, 1): the solver must stop it
     field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
     t0 = _time.perf_counter()
     out = integrate(U, output_times(cfg), prm, field_ids, np.asarray(cfg.analysis.T_ig, float), threads=threads)
@@ -178,7 +190,7 @@ def _diagnostics(cfg, out, dims):
 def deterministic_dataset(cfg, alpha_s=None, title="hotspots simulation", extra_attrs=None, threads=1):
     """One run with dims (x, t); ``alpha_s`` (nx,) optional initial field.  Raises NumericalFailure."""
     a = None if alpha_s is None else np.asarray(alpha_s, float)[:, None]
-    out = _run(cfg, a, threads)
+    out = _run(cfg, a, threads, ["deterministic"])
     if out["status"][0] != 0:
         code = int(out["status"][0])
         raise NumericalFailure(f"{S.STATUS_REASONS[code]} at cell {int(out['fail_cell'][0])}, "
@@ -241,7 +253,7 @@ def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1, progress=None) -
     if len(real) == 0:
         raise ValueError(f"--chunk: expected 0..{cfg.n_chunks - 1}, got {chunk}")
     alpha0, rejections = sample_fields(cfg, sigma_index, real)
-    out = _run(cfg, alpha0, threads)
+    out = _run(cfg, alpha0, threads, [f"{sigma_index}:{r}" for r in real])
     x = cell_centres(cfg)
     t = output_times(cfg)
     T_ig = np.asarray(cfg.analysis.T_ig, float)

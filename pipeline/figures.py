@@ -1,0 +1,684 @@
+"""The paper's figures (Bakarji & Tartakovsky 2019, Figs. 3-7) and a convergence plot, as PNG files.
+
+Entry point: :func:`make_figures`, called by ``hotspots figures CONFIG --out-dir DIR --summary S.nc P.nc...``.
+
+Inputs are the per-sigma products of ``hotspots reduce`` (fields over (x, t), probe samples and KDEs,
+residence-time KDEs) and the across-sigma summary of ``hotspots summarize`` (scalars and per-threshold
+values stacked along ``sigma``).  A value that the summary lacks is taken from the products.
+
+Every figure is titled with the preset and study that produced it and carries a footer naming the config
+(study, sigma list, realizations, grid, thresholds, energy-budget flag).  Intervals are drawn wherever the
+products provide them (Wilson intervals of the probe fractions, bootstrap intervals of the space-time
+means and pooled fractions).  Degenerate data never stop the figures: an all-NaN KDE (no samples above a
+threshold), zero probabilities on a log axis (drawn as hollow markers at a stated floor), a missing
+variable or a single sigma are drawn as far as they go and noted in the panel.
+
+``out_dir/captions.txt`` gets one line per PNG: what it shows and which preset/config produced it.
+
+Units on the axes: x in mm, t and residence times in µs, temperatures in K, rates in s^-1.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import textwrap
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+
+import xarray as xr  # noqa: E402
+
+from . import stats  # noqa: E402
+
+__all__ = ["make_figures", "FIGURES"]
+
+#: Cells beside the piston left out of the space-time plots (as in the authors' Fig. 5 and the products).
+DROP_CELLS = 2
+#: The paper's Fig. 5 coefficient of variation.
+FIG5_CV = 0.0375
+#: Preferred residence-time threshold (the authors' get_2pntcorr.m).
+FIG7_T_IG = 650.0
+#: Dynamic range of the log colour scale of <Rdot>_s (values below vmax * this are floored).
+RATE_DECADES = 1e-20
+
+FIGURES = (
+    "fig3_profiles.png",
+    "fig4_means_vs_sigma.png",
+    "fig5_mean_fields.png",
+    "fig6_probe.png",
+    "fig7_residence.png",
+    "convergence_probe.png",
+)
+
+UM = 1e6  # s -> µs
+MM = 1e3  # m -> mm
+
+
+class InputError(Exception):
+    """An input file that cannot be read or is not a hotspots product/summary."""
+
+
+# ----------------------------------------------------------------------------------------------------
+# Inputs
+# ----------------------------------------------------------------------------------------------------
+
+
+def _open(path) -> xr.Dataset:
+    try:
+        with xr.open_dataset(path) as ds:
+            return ds.load()
+    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as e:
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise InputError(f"{path}: cannot read as NetCDF: {msg}") from None
+
+
+class Study:
+    """The loaded products (sorted by sigma), the summary and the labels of one figure set."""
+
+    def __init__(self, cfg, summary: xr.Dataset, products: list[xr.Dataset], summary_path, product_paths):
+        self.cfg = cfg
+        for p, path in zip(products, product_paths):
+            if "sigma" not in p.coords and "sigma" not in p:
+                raise InputError(f"{path}: not a hotspots product (no sigma coordinate)")
+            if p["sigma"].ndim != 0:
+                raise InputError(f"{path}: not a per-sigma product (sigma has dimensions {p['sigma'].dims})")
+        order = np.argsort([float(p["sigma"]) for p in products], kind="stable")
+        self.products = [products[i] for i in order]
+        self.sigma = np.array([float(p["sigma"]) for p in self.products])
+        if "sigma" not in summary.coords and "sigma" not in summary:
+            raise InputError(f"{summary_path}: not a hotspots summary (no sigma coordinate)")
+        if summary["sigma"].ndim == 0:
+            summary = summary.expand_dims("sigma")
+        self.summary = summary.sortby("sigma")
+        s_sig = self.summary["sigma"].values.astype(float)
+        if s_sig.size != self.sigma.size or not np.allclose(s_sig, self.sigma):
+            _warn(f"summary sigma {s_sig.tolist()} differs from the products' sigma {self.sigma.tolist()}; "
+                  "the vs-sigma panels use the products")
+            self.summary = xr.Dataset(coords={"sigma": self.sigma})
+        self.n = len(self.products)
+        attrs = dict(self.summary.attrs) or dict(self.products[0].attrs)
+        if not attrs:
+            attrs = dict(self.products[0].attrs)
+        self.preset = str(attrs.get("preset", getattr(cfg, "preset", "?")))
+        self.study = str(attrs.get("study", getattr(cfg, "study", "?")))
+        for name, val in (("preset", self.preset), ("study", self.study)):
+            if val != str(getattr(cfg, name, val)):
+                _warn(f"the inputs were produced by {name} {val!r}, the config says {getattr(cfg, name)!r}; "
+                      f"the figures are labelled {val!r}")
+        cv = self.across("CV_s")
+        mean = cfg.porosity.mean if getattr(cfg, "porosity", None) is not None else 0.8
+        self.cv = cv.values.astype(float) if cv is not None else self.sigma / mean
+        self.T_ig = self._thresholds()
+        self.label = f"preset {self.preset}, study {self.study}"
+        self.footer = self._footer()
+        self.colors = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, max(self.n, 1)))
+        self.t_colors = plt.get_cmap("plasma")(np.linspace(0.0, 0.8, max(self.T_ig.size, 1)))
+
+    def _thresholds(self) -> np.ndarray:
+        for ds in [self.summary, *self.products]:
+            if "T_ig" in ds.coords:
+                return np.atleast_1d(ds["T_ig"].values.astype(float))
+        return np.asarray(getattr(self.cfg.analysis, "T_ig", ()), float)
+
+    def _footer(self) -> str:
+        cfg = self.cfg
+        sig = list(cfg.porosity.sigma) if getattr(cfg, "porosity", None) is not None else self.sigma.tolist()
+        nr = getattr(getattr(cfg, "monte_carlo", None), "realizations", "?")
+        parts = [f"config: study {getattr(cfg, 'study', self.study)} (preset {getattr(cfg, 'preset', self.preset)})",
+                 f"sigma = [{', '.join(f'{s:g}' for s in sig)}]",
+                 f"{nr} realizations per sigma"]
+        run = self.across("n_realizations")
+        failed = self.across("n_failed")
+        if run is not None and failed is not None:
+            used = run.values.astype(int) - failed.values.astype(int)
+            parts.append("used " + ", ".join(str(u) for u in used) + f" (failed {int(failed.values.sum())})")
+        try:
+            parts.append(f"{cfg.grid.cells} cells, L = {cfg.grid.length * MM:g} mm, t_end = {cfg.time.t_end * UM:g} µs")
+        except AttributeError:
+            pass
+        if self.T_ig.size:
+            parts.append("T_ig = " + "/".join(f"{T:g}" for T in self.T_ig) + " K")
+        ex = self.across("energy_budget_exceeded")
+        if ex is not None and np.any(ex.values > 0):
+            bad = self.sigma[np.asarray(ex.values) > 0]
+            parts.append("E_hs > u_p²/2 (not energy-consistent) at sigma " + ", ".join(f"{s:g}" for s in bad))
+        return "; ".join(parts)
+
+    def across(self, name):
+        """A per-sigma value as a DataArray along ``sigma`` (summary first, else stacked products), or None."""
+        if name in self.summary:
+            return self.summary[name]
+        if self.products and all(name in p for p in self.products):
+            return xr.concat([p[name] for p in self.products], dim="sigma", coords="minimal",
+                             compat="override", join="override")
+        return None
+
+    def sig_label(self, i) -> str:
+        return f"σ = {self.sigma[i]:g} (CV_s = {self.cv[i]:.4g})"
+
+
+def _warn(msg):
+    print(f"[hotspots] figures: warning: {msg}", file=sys.stderr)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Drawing helpers
+# ----------------------------------------------------------------------------------------------------
+
+
+def _figure(ncols, width=5.6, height=4.4):
+    fig, axes = plt.subplots(1, ncols, figsize=(width * ncols, height), squeeze=False)
+    return fig, list(axes[0])
+
+
+def _finish(fig, st: Study, what: str, path: Path):
+    fig.suptitle(f"{what} — {st.label}", fontsize=12)
+    footer = "\n".join(textwrap.wrap(st.footer, width=int(17 * fig.get_figwidth())))
+    n_lines = footer.count("\n") + 1
+    bottom = 0.035 + 0.03 * n_lines
+    fig.tight_layout(rect=(0.0, bottom, 1.0, 0.94))
+    fig.text(0.01, 0.01, footer, fontsize=7, color="0.3", ha="left", va="bottom")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _note(ax, text, y=0.5):
+    ax.text(0.5, y, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.25",
+            bbox=dict(boxstyle="round", fc="0.96", ec="0.6"), wrap=True)
+
+
+def _finite(a) -> bool:
+    return a is not None and np.size(a) > 0 and bool(np.any(np.isfinite(np.asarray(a, float))))
+
+
+def _val(ds, name, default=np.nan):
+    if ds is not None and name in ds:
+        v = np.asarray(ds[name].values, float)
+        return float(v) if v.ndim == 0 else v
+    return default
+
+
+def _log_floor(values) -> float:
+    """A floor one decade below the smallest positive finite value (1e-6 when there is none)."""
+    v = np.concatenate([np.ravel(np.asarray(a, float)) for a in values if a is not None] or [np.array([])])
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size == 0:
+        return 1e-6
+    return 10.0 ** (math.floor(math.log10(v.min())) - 1)
+
+
+def _errorbar_log(ax, x, y, lo, hi, floor, color, marker, ls, label=None, ms=6):
+    """Error bars on a log axis: values <= 0 drawn hollow at ``floor``, lower bounds clipped at ``floor``."""
+    x = np.asarray(x, float)
+    y = np.asarray(y, float)
+    lo = np.full_like(y, np.nan) if lo is None else np.asarray(lo, float)
+    hi = np.full_like(y, np.nan) if hi is None else np.asarray(hi, float)
+    ok = np.isfinite(y)
+    yp = np.where(ok & (y > 0), y, floor)
+    lo_p = np.where(np.isfinite(lo) & (lo > 0), lo, floor)
+    hi_p = np.where(np.isfinite(hi), np.maximum(hi, floor), yp)
+    lo_p = np.minimum(lo_p, yp)
+    hi_p = np.maximum(hi_p, yp)
+    if np.any(ok):
+        ax.errorbar(x[ok], yp[ok], yerr=[yp[ok] - lo_p[ok], hi_p[ok] - yp[ok]], color=color, ls=ls,
+                    marker="none", capsize=3, lw=1.2, label=None)
+        pos = ok & (y > 0)
+        zero = ok & ~(y > 0)
+        ax.plot(x[pos], yp[pos], ls="none", marker=marker, color=color, ms=ms)
+        ax.plot(x[zero], yp[zero], ls="none", marker=marker, mfc="white", mec=color, ms=ms)
+    return bool(np.any(ok))
+
+
+def _front_fit(p: xr.Dataset, init_mean):
+    """Front positions x_f(t) of <alpha_s> (midpoint crossing, sub-cell interpolated) and a line fit.
+
+    The level is the midpoint of the initial mean and the compacted value (``alpha_s_compacted``, else the
+    maximum of <alpha_s> at the last time).  Returns (t, x_f, v, x0) or None.
+    """
+    if "mean_alpha_s" not in p:
+        return None
+    a = p["mean_alpha_s"].transpose("x", "t").values.astype(float)
+    x = p["x"].values.astype(float)
+    t = p["t"].values.astype(float)
+    nx = x.size
+    if nx < DROP_CELLS + 3:
+        return None
+    a_init = init_mean if init_mean is not None else float(np.nanmean(a[:, 0]))
+    a_comp = _val(p, "alpha_s_compacted")
+    if not np.isfinite(a_comp):
+        a_comp = float(np.nanmax(a[DROP_CELLS:, -1]))
+    if not np.isfinite(a_comp) or a_comp <= a_init:
+        return None
+    level = 0.5 * (a_init + a_comp)
+    tf, xf = [], []
+    for k in range(t.size):
+        col = a[:, k]
+        if not np.isfinite(col[DROP_CELLS]) or col[DROP_CELLS] <= level:
+            continue
+        below = np.where(col[DROP_CELLS:] < level)[0]
+        if below.size == 0:
+            continue
+        i = DROP_CELLS + int(below[0])
+        if i >= nx - 1:
+            continue
+        frac = (col[i - 1] - level) / (col[i - 1] - col[i])
+        tf.append(t[k])
+        xf.append(x[i - 1] + frac * (x[i] - x[i - 1]))
+    if len(tf) < 3:
+        return None
+    v, x0 = np.polyfit(tf, xf, 1)
+    return np.asarray(tf), np.asarray(xf), float(v), float(x0)
+
+
+def _pick_threshold(T_ig, want=FIG7_T_IG):
+    if T_ig.size == 0:
+        return None
+    hit = np.where(np.isclose(T_ig, want))[0]
+    if hit.size:
+        return int(hit[0])
+    return 1 if T_ig.size > 1 else 0
+
+
+# ----------------------------------------------------------------------------------------------------
+# The figures
+# ----------------------------------------------------------------------------------------------------
+
+
+def fig3_profiles(st: Study, path: Path) -> str:
+    fig, (ax_a, ax_T) = _figure(2)
+    picks = sorted({0, st.n - 1})
+    drawn = False
+    t_last = None
+    for i in picks:
+        p = st.products[i]
+        if "example_alpha_s" not in p or "example_T_ps" not in p:
+            continue
+        x = p["x"].values * MM
+        t_last = float(p["t"].values[-1])
+        a = p["example_alpha_s"].transpose("x", "t").values[:, -1]
+        T = p["example_T_ps"].transpose("x", "t").values[:, -1]
+        lab = f"{st.sig_label(i)}, t = {t_last * UM:.3g} µs"
+        ax_a.plot(x, a, color=st.colors[i], lw=1.2, label=lab)
+        ax_T.plot(x, T, color=st.colors[i], lw=1.2, label=lab)
+        drawn = drawn or _finite(a)
+    when = f"t = {t_last * UM:.3g} µs" if t_last is not None else "last time"
+    ax_a.set(xlabel="x [mm]", ylabel="α_s [-]", title=f"solid volume fraction α_s(x), {when}")
+    ax_T.set(xlabel="x [mm]", ylabel="T_ps [K]", title=f"pore-surface temperature T_ps(x), {when}")
+    for ax in (ax_a, ax_T):
+        if drawn:
+            ax.legend(fontsize=8, title="one realization (first valid)", title_fontsize=8)
+        else:
+            _note(ax, "no samples: no example realization in the products")
+        ax.grid(alpha=0.3)
+    _finish(fig, st, "Fig. 3: one realization at the last time", path)
+    sig = " and ".join(f"{st.sigma[i]:g}" for i in picks)
+    return (f"Fig. 3: alpha_s(x) (left) and T_ps(x) (right) of the first valid realization at {when} "
+            f"for sigma = {sig}")
+
+
+def fig4_means(st: Study, path: Path) -> str:
+    fig, (ax_r, ax_T, ax_Ts) = _figure(3, width=5.0)
+    # (a) space-time mean rate vs CV_s
+    r = st.across("mean_rate_spacetime")
+    if r is not None and _finite(r.values):
+        lo, hi = st.across("mean_rate_spacetime_lo"), st.across("mean_rate_spacetime_hi")
+        lo = lo.values if lo is not None else None
+        hi = hi.values if hi is not None else None
+        floor = _log_floor([r.values, lo, hi])
+        _errorbar_log(ax_r, st.cv, r.values, lo, hi, floor, "C0", "o", "-")
+        ax_r.plot(st.cv, np.where(r.values > 0, r.values, floor), color="C0", lw=1)
+        ax_r.set_yscale("log")
+        handles = [Line2D([], [], color="C0", marker="o", label="<Rdot>_s, bootstrap 95 % CI")]
+        if np.any(~(r.values > 0)):
+            handles.append(Line2D([], [], color="C0", marker="o", mfc="white", ls="none",
+                                  label=f"zero, drawn at floor {floor:.0e}"))
+        ax_r.legend(handles=handles, fontsize=8)
+    else:
+        _note(ax_r, "no samples: mean_rate_spacetime missing or NaN")
+    ax_r.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="space-time mean <Rdot>_s [s⁻¹]",
+             title=f"<Rdot>_s over (x, t) (first {DROP_CELLS} cells dropped)")
+    ax_r.grid(alpha=0.3, which="both")
+
+    # (b) <T_ps>_s(x) at the middle output time, sigma indices 0, 2, 4 (or those available)
+    idx = [i for i in (0, 2, 4) if i < st.n]
+    if st.n - 1 not in idx and len(idx) < 3:
+        idx.append(st.n - 1)
+    t_mid = None
+    drawn = False
+    for i in idx:
+        p = st.products[i]
+        if "mean_T_ps" not in p:
+            continue
+        m = p["mean_T_ps"].transpose("x", "t")
+        k = m.sizes["t"] // 2
+        t_mid = float(p["t"].values[k])
+        ax_T.plot(p["x"].values * MM, m.values[:, k], color=st.colors[i], lw=1.3, label=st.sig_label(i))
+        drawn = True
+    when = f"t = {t_mid * UM:.3g} µs" if t_mid is not None else "middle time"
+    ax_T.set(xlabel="x [mm]", ylabel="<T_ps>_s [K]", title=f"<T_ps>_s(x) at the middle output time, {when}")
+    if drawn:
+        ax_T.legend(fontsize=8, title="ensemble mean (no interval in products)", title_fontsize=7)
+    else:
+        _note(ax_T, "no samples: mean_T_ps missing")
+    ax_T.grid(alpha=0.3)
+
+    # (c) space-time mean temperature vs CV_s: "nearly independent of sigma"
+    Ts = st.across("mean_T_ps_spacetime")
+    if Ts is not None and _finite(Ts.values):
+        lo, hi = st.across("mean_T_ps_spacetime_lo"), st.across("mean_T_ps_spacetime_hi")
+        y = Ts.values.astype(float)
+        yerr = None
+        if lo is not None and hi is not None:
+            yerr = [np.clip(y - lo.values, 0, None), np.clip(hi.values - y, 0, None)]
+            yerr = [np.nan_to_num(e) for e in yerr]
+        ax_Ts.errorbar(st.cv, y, yerr=yerr, color="C3", marker="s", capsize=3, label="<T_ps>_s, bootstrap 95 % CI")
+        ax_Ts.legend(fontsize=8)
+    else:
+        _note(ax_Ts, "no samples: mean_T_ps_spacetime missing or NaN")
+    ax_Ts.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="space-time mean <T_ps>_s [K]",
+              title="<T_ps>_s over (x, t) vs CV_s")
+    ax_Ts.grid(alpha=0.3)
+    _finish(fig, st, "Fig. 4: ensemble means vs heterogeneity", path)
+    return (f"Fig. 4: space-time mean reaction rate <Rdot>_s vs CV_s (log, bootstrap 95 % CI), <T_ps>_s(x) at {when} "
+            f"for sigma = {', '.join(f'{st.sigma[i]:g}' for i in idx)}, and space-time mean <T_ps>_s vs CV_s")
+
+
+def fig5_fields(st: Study, path: Path) -> str:
+    i = int(np.nanargmin(np.abs(st.cv - FIG5_CV))) if np.any(np.isfinite(st.cv)) else 0
+    p = st.products[i]
+    fig, (ax_r, ax_T) = _figure(2, width=6.0, height=4.8)
+    x = p["x"].values[DROP_CELLS:] * MM
+    t = p["t"].values * UM
+    init_mean = st.cfg.porosity.mean if getattr(st.cfg, "porosity", None) is not None else None
+    fit = _front_fit(p, init_mean)
+    x_h, t_h = _val(p, "x_h"), _val(p, "t_h")
+    for ax, name, what in ((ax_r, "mean_rate", "<Rdot>_s [s⁻¹]"), (ax_T, "mean_T_ps", "<T_ps>_s [K]")):
+        if name not in p or x.size == 0:
+            _note(ax, f"no samples: {name} missing")
+            continue
+        z = p[name].transpose("x", "t").values[DROP_CELLS:, :].astype(float).T  # (t, x)
+        if name == "mean_rate":
+            pos = z[np.isfinite(z) & (z > 0)]
+            if pos.size == 0:
+                _note(ax, "no positive rate: nothing to draw on a log scale")
+                continue
+            vmax = float(pos.max())
+            floor = max(float(pos.min()), vmax * RATE_DECADES)
+            zz = np.where(np.isfinite(z), np.clip(z, floor, None), np.nan)
+            mesh = ax.pcolormesh(x, t, zz, shading="nearest", norm=LogNorm(vmin=floor, vmax=vmax), cmap="inferno")
+            label = f"{what} (log; floored at {floor:.1e})"
+        else:
+            mesh = ax.pcolormesh(x, t, z, shading="nearest", cmap="viridis")
+            label = what
+        fig.colorbar(mesh, ax=ax, label=label)
+        if fit is not None:
+            _, _, v, x0 = fit
+            tl = np.linspace(t.min(), t.max(), 50) / UM
+            xl = (x0 + v * tl) * MM
+            keep = (xl >= x.min()) & (xl <= x.max())
+            ax.plot(xl[keep], tl[keep] * UM, color="white", ls="--", lw=1.3,
+                    label=f"front fit x = v t + x0, v = {v:.0f} m/s")
+        if np.isfinite(x_h) and np.isfinite(t_h):
+            ax.plot([x_h * MM], [t_h * UM], marker="x", color="cyan", ms=9, mew=2, ls="none",
+                    label=f"probe (x_h, t_h) = ({x_h * MM:.3g} mm, {t_h * UM:.3g} µs)")
+        ax.legend(fontsize=7, loc="upper left", framealpha=0.7)
+        ax.set(xlabel="x [mm]", ylabel="t [µs]", title=f"{what.split(' ')[0]}(x, t), {st.sig_label(i)}")
+    if fit is None:
+        for ax in (ax_r, ax_T):
+            ax.text(0.98, 0.02, "no front fit (no <α_s> front found)", transform=ax.transAxes, ha="right",
+                    fontsize=7, color="white")
+    _finish(fig, st, f"Fig. 5: ensemble-mean fields, first {DROP_CELLS} cells dropped", path)
+    v_txt = f"; fitted front speed {fit[2]:.0f} m/s overlaid" if fit is not None else "; no front fit"
+    return (f"Fig. 5: <Rdot>_s(x, t) (log colour) and <T_ps>_s(x, t) for sigma = {st.sigma[i]:g} "
+            f"(CV_s = {st.cv[i]:.4g}, closest to {FIG5_CV}), first {DROP_CELLS} cells dropped{v_txt}")
+
+
+def fig6_probe(st: Study, path: Path) -> str:
+    fig, (ax_c, ax_p) = _figure(2, width=6.0)
+    # left: KDE CDFs at the probe
+    drawn = False
+    missing = []
+    for i, p in enumerate(st.products):
+        for prefix, ls, what in (("probe", "-", "fixed point"), ("front", "--", "front-following")):
+            g, c = f"{prefix}_T_grid", f"{prefix}_cdf"
+            if g not in p or c not in p:
+                if prefix == "probe":
+                    missing.append(f"σ = {st.sigma[i]:g}: no {prefix} KDE")
+                continue
+            if not _finite(p[c].values):
+                missing.append(f"σ = {st.sigma[i]:g} {what}: no samples")
+                continue
+            extra = f", x_h = {_val(p, 'x_h') * MM:.3g} mm" if prefix == "probe" and "x_h" in p else ""
+            ax_c.plot(p[g].values, p[c].values, color=st.colors[i], ls=ls, lw=1.3,
+                      label=f"σ = {st.sigma[i]:g} {what}{extra}")
+            drawn = True
+    for j, T in enumerate(st.T_ig):
+        ax_c.axvline(T, color=st.t_colors[j], ls=":", lw=1.2)
+        ax_c.text(T, 0.02, f" {T:g} K", color=st.t_colors[j], rotation=90, fontsize=7, va="bottom",
+                  transform=ax_c.get_xaxis_transform())
+    if drawn:
+        ax_c.legend(fontsize=7, loc="center right")
+    if missing:
+        _note(ax_c, "\n".join(missing), y=0.82 if drawn else 0.5)
+    t_h = _val(st.products[0], "t_h")
+    when = f"t_h = {t_h * UM:.3g} µs" if np.isfinite(t_h) else "t_h"
+    ax_c.set(xlabel="T_ps [K]", ylabel="F(T_ps) [-]", ylim=(-0.02, 1.02),
+             title=f"KDE CDF of T_ps at the probe, {when} (dotted: T_ig)")
+    ax_c.grid(alpha=0.3)
+
+    # right: P[T_ps > T_ig] vs CV_s
+    est = [
+        ("probe_exceedance", "o", "-", "fixed probe, empirical (Wilson 95 %)"),
+        ("front_exceedance", "s", "--", "front-following, empirical (Wilson 95 %)"),
+        ("pooled_exceedance", "^", ":", "pooled space-time fraction (bootstrap 95 %)"),
+        ("probe_kde_exceedance", "x", "none", "fixed probe, 1 − F_KDE(T_ig)"),
+    ]
+    data = {}
+    for name, *_ in est:
+        d = st.across(name)
+        if d is None or "T_ig" not in d.dims:
+            continue
+        d = d.transpose("sigma", "T_ig")
+        lo = st.across(f"{name}_lo")
+        hi = st.across(f"{name}_hi")
+        data[name] = (d.values, None if lo is None else lo.transpose("sigma", "T_ig").values,
+                      None if hi is None else hi.transpose("sigma", "T_ig").values)
+    floor = _log_floor([a for v in data.values() for a in v])
+    span = (np.nanmax(st.cv) - np.nanmin(st.cv)) if st.n > 1 else max(abs(st.cv[0]), 1e-3)
+    any_zero = False
+    drawn = False
+    for k, (name, marker, ls, _) in enumerate(est):
+        if name not in data:
+            continue
+        y, lo, hi = data[name]
+        xo = st.cv + (k - 1.5) * 0.012 * span
+        for j in range(min(st.T_ig.size, y.shape[1])):
+            col = st.t_colors[j]
+            yy = y[:, j]
+            ok = _errorbar_log(ax_p, xo, yy, None if lo is None else lo[:, j], None if hi is None else hi[:, j],
+                               floor, col, marker, "none")
+            if ok and ls != "none":
+                ax_p.plot(xo, np.where(yy > 0, yy, floor), color=col, ls=ls, lw=1)
+            any_zero = any_zero or bool(np.any(np.isfinite(yy) & ~(yy > 0)))
+            drawn = drawn or ok
+    ax_p.set_yscale("log")
+    ax_p.set_ylim(floor / 2, 1.5)
+    handles = [Line2D([], [], color=st.t_colors[j], lw=3, label=f"T_ig = {T:g} K") for j, T in enumerate(st.T_ig)]
+    handles += [Line2D([], [], color="0.3", marker=m, ls=ls if ls != "none" else "none", label=lab)
+                for name, m, ls, lab in est if name in data]
+    if any_zero:
+        handles.append(Line2D([], [], color="0.3", marker="o", mfc="white", ls="none",
+                              label=f"hollow: estimate 0, drawn at floor {floor:.0e}"))
+    ax_p.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.8)
+    if not drawn:
+        _note(ax_p, "no samples: no exceedance estimates in the inputs")
+    ax_p.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="P[T_ps > T_ig] [-]",
+             title="exceedance probability vs CV_s")
+    ax_p.grid(alpha=0.3, which="both")
+    _finish(fig, st, "Fig. 6: pore-surface temperature at the probe and exceedance", path)
+    return ("Fig. 6: KDE CDF of T_ps at the probe (x_h, t_h) per sigma (fixed point solid, front-following dashed, "
+            "T_ig dotted), and P[T_ps > T_ig] vs CV_s per T_ig: probe and front-following empirical fractions "
+            "with Wilson 95 % intervals, probe 1 - F_KDE, pooled space-time fraction with bootstrap interval "
+            "(log scale; zeros hollow at a floor)")
+
+
+def fig7_residence(st: Study, path: Path) -> str:
+    fig, (ax_c, ax_d) = _figure(2, width=6.0)
+    j = _pick_threshold(st.T_ig)
+    T = st.T_ig[j] if j is not None else float("nan")
+    lines = []
+    drawn = False
+    for i, p in enumerate(st.products):
+        col = st.colors[i]
+        frac = _val(p, "fraction_any_above")
+        lo, hi = _val(p, "fraction_any_above_lo"), _val(p, "fraction_any_above_hi")
+        n_pos = _val(p, "time_above_n")
+        pick = (lambda a: float(a[j]) if np.ndim(a) and j is not None and j < np.size(a) else float("nan"))
+        f_txt = f"σ = {st.sigma[i]:g}: {pick(frac):.3g} [{pick(lo):.3g}, {pick(hi):.3g}]"
+        if np.isfinite(pick(n_pos)):
+            f_txt += f", n = {int(pick(n_pos))}"
+        lines.append(f_txt)
+        got = False
+        for name, ls, what in (("time_above", "-", "total time"), ("longest_above", "--", "longest interval")):
+            g, c, d = f"{name}_grid", f"{name}_cdf", f"{name}_pdf"
+            if j is None or g not in p or c not in p:
+                continue
+            grid = p[g].transpose("T_ig", "tau_point").values[j] * UM
+            cdf = p[c].transpose("T_ig", "tau_point").values[j]
+            if not _finite(cdf):
+                continue
+            ax_c.plot(grid, cdf, color=col, ls=ls, lw=1.3, label=f"σ = {st.sigma[i]:g}, {what}")
+            if d in p:
+                pdf = p[d].transpose("T_ig", "tau_point").values[j] / UM  # per µs
+                ax_d.plot(grid, pdf, color=col, ls=ls, lw=1.3, label=f"σ = {st.sigma[i]:g}, {what}")
+            got = True
+        if not got:
+            lines[-1] += " (no samples above)"
+        drawn = drawn or got
+    for ax in (ax_c, ax_d):
+        if drawn:
+            ax.legend(fontsize=7, loc="center right")
+        else:
+            _note(ax, f"no samples: no (cell, realization) pair above {T:g} K")
+        ax.grid(alpha=0.3)
+        ax.set_xlabel(f"time above T_ig = {T:g} K [µs]")
+        ax.set_xlim(left=0)
+    ax_c.set(ylabel="F(τ) [-]", title="reflected KDE CDF (solid: total τ, dashed: longest interval)")
+    ax_d.set(ylabel="f(τ) [µs⁻¹]", title="reflected KDE PDF (zeros removed, pooled over x and realizations)")
+    ax_c.text(0.98, 0.03, "fraction of (cell, realization) pairs with τ > 0\n[bootstrap 95 %]:\n" + "\n".join(lines),
+              transform=ax_c.transAxes, ha="right", va="bottom", fontsize=7,
+              bbox=dict(boxstyle="round", fc="white", ec="0.6", alpha=0.85))
+    _finish(fig, st, f"Fig. 7: residence time above T_ig = {T:g} K", path)
+    return (f"Fig. 7: reflected-KDE CDF (left) and PDF (right) of the total time above T_ig = {T:g} K (solid) and "
+            "of the longest contiguous interval (dashed) per sigma, pooled over cells and realizations with zeros "
+            "removed, with the fraction of (cell, realization) pairs ever above")
+
+
+def convergence_probe(st: Study, path: Path) -> str:
+    have_front = any("front_samples" in p for p in st.products)
+    kinds = [("probe_samples", "fixed-point probe T_ps(x_h, t_h)")]
+    if have_front:
+        kinds.append(("front_samples", "front-following probe (peak within ±2 cells of own front)"))
+    fig, axes = _figure(len(kinds), width=6.0)
+    T = float(np.min(st.T_ig)) if st.T_ig.size else float("nan")
+    for ax, (name, what) in zip(axes, kinds):
+        drawn = False
+        empty = []
+        for i, p in enumerate(st.products):
+            if name not in p:
+                empty.append(f"σ = {st.sigma[i]:g}: {name} missing")
+                continue
+            s = np.asarray(p[name].values, float)
+            s = s[np.isfinite(s)]
+            if s.size == 0 or not np.isfinite(T):
+                empty.append(f"σ = {st.sigma[i]:g}: no samples")
+                continue
+            k = np.cumsum(s > T)
+            N = np.arange(1, s.size + 1)
+            lo, hi = stats.wilson_interval(k, N)
+            col = st.colors[i]
+            ax.fill_between(N, lo, hi, color=col, alpha=0.2, lw=0, step="post")
+            ax.step(N, k / N, where="post", color=col, lw=1.3,
+                    label=f"{st.sig_label(i)}: {int(k[-1])}/{s.size} above")
+            drawn = True
+        if drawn:
+            ax.legend(fontsize=7, loc="upper right", title="running estimate, Wilson 95 % band", title_fontsize=7)
+        if empty:
+            _note(ax, "\n".join(empty), y=0.6 if drawn else 0.5)
+        ax.set(xlabel="number of realizations N", ylabel=f"P[T_ps > {T:g} K] [-]", ylim=(-0.02, 1.02),
+               title=what)
+        ax.grid(alpha=0.3)
+    _finish(fig, st, f"Monte Carlo convergence of the probe exceedance, T_ig = {T:g} K", path)
+    extra = " and the front-following probe" if have_front else ""
+    return (f"Convergence: running estimate of P[T_ps > {T:g} K] at the fixed probe{extra} vs the number of "
+            "realizations (realization order) with Wilson 95 % bands, per sigma")
+
+
+_MAKERS = (
+    ("fig3_profiles.png", fig3_profiles),
+    ("fig4_means_vs_sigma.png", fig4_means),
+    ("fig5_mean_fields.png", fig5_fields),
+    ("fig6_probe.png", fig6_probe),
+    ("fig7_residence.png", fig7_residence),
+    ("convergence_probe.png", convergence_probe),
+)
+
+
+def _placeholder(st: Study, path: Path, what: str, err: str):
+    fig, (ax,) = _figure(1, width=8.0)
+    ax.axis("off")
+    _note(ax, f"{what} could not be drawn:\n{err}")
+    _finish(fig, st, what, path)
+
+
+def make_figures(cfg, summary_path, product_paths, out_dir) -> int:
+    """Write the PNG figures and ``captions.txt`` into ``out_dir``; return the exit code.
+
+    0: every figure drawn; 1: a figure failed unexpectedly (a placeholder PNG says so, the others are
+    drawn); 2: an input cannot be read or is not a hotspots product/summary, or out_dir is not writable.
+    """
+    out = Path(out_dir)
+    try:
+        summary = _open(summary_path)
+        products = [_open(f) for f in product_paths]
+        if not products:
+            raise InputError("no product files given")
+        st = Study(cfg, summary, products, summary_path, list(product_paths))
+    except InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        print(f"error: {out}: cannot create the output folder: {e.strerror}", file=sys.stderr)
+        return 2
+    status = 0
+    captions = []
+    for fname, maker in _MAKERS:
+        path = out / fname
+        try:
+            cap = maker(st, path)
+        except Exception as e:  # a bug or an unforeseen degenerate input: keep the other figures
+            plt.close("all")
+            msg = f"{type(e).__name__}: {e}".splitlines()[0]
+            print(f"error: {fname}: {msg}", file=sys.stderr)
+            traceback.print_exc(file=sys.stderr)
+            _placeholder(st, path, fname, msg)
+            cap = f"{fname}: not drawn ({msg})"
+            status = 1
+        captions.append(f"{fname}: {cap} [{st.label}; {st.footer}]")
+    try:
+        (out / "captions.txt").write_text("\n".join(c.replace("\n", " ") for c in captions) + "\n", encoding="utf-8")
+    except OSError as e:
+        print(f"error: {out / 'captions.txt'}: {e.strerror}", file=sys.stderr)
+        return 2
+    print(f"[hotspots] figures: {len(_MAKERS)} PNG files and captions.txt -> {out}", file=sys.stderr)
+    return status

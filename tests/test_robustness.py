@@ -1,0 +1,146 @@
+"""Bad input, failing realizations, interrupted jobs, unwritable outputs (issue: robustness)."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pipeline.cli import main
+from pipeline.config import load_config
+from pipeline.reduce import reduce_sigma
+from pipeline.simulate import INJECT_ENV, chunk_dataset, write_netcdf
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = ROOT / "configs" / "quick.yaml"
+HMX = ROOT / "configs" / "verification" / "hmx_air_compaction.yaml"
+SMALL = ["monte_carlo.realizations=6", "monte_carlo.chunk_size=3", "grid.cells=40", "time.t_end=10.0e-6",
+         "time.output_interval=2.0e-6", "analysis.probe.t=6.0e-6"]
+
+
+def _cli(args, capsys):
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("sets, key", [
+    (["grid.cells=2"], "grid.cells"),
+    (["model.limitr=minmod"], "model.limitr"),
+    (["time.t_end=-1"], "time.t_end"),
+    (["materials.gas.gamma=1.0"], "materials.gas.gamma"),
+    (["porosity.bounds=[0.9, 0.5]"], "porosity.bounds"),
+    (["porosity.sigma=[-0.1]"], "porosity.sigma"),
+    (["nonsense"], "nonsense"),
+])
+def test_bad_config_is_one_line_per_error_exit_2_and_no_output(sets, key, tmp_path, capsys):
+    out = tmp_path / "never.nc"
+    args = ["simulate", HMX, "-o", out]
+    for s in sets:
+        args += ["-s", s]
+    code, _, err = _cli(args, capsys)
+    assert code == 2
+    assert key in err and "Traceback" not in err
+    assert all(line.startswith("config error: ") for line in err.strip().splitlines())
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_file_errors_exit_2(tmp_path, capsys):
+    code, _, err = _cli(["check-config", tmp_path / "missing.yaml"], capsys)
+    assert code == 2 and "missing.yaml" in err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("grid: {cells: [\n")
+    code, _, err = _cli(["check-config", bad], capsys)
+    assert code == 2 and "invalid YAML" in err and len(err.strip().splitlines()) == 1
+    code, _, err = _cli(["reduce", QUICK, "--sigma-index", "0", "-o", tmp_path / "p.nc", tmp_path / "nochunk.nc"], capsys)
+    assert code == 2 and "nochunk.nc" in err and not (tmp_path / "p.nc").exists()
+
+
+def test_unwritable_output_exit_2(tmp_path, capsys):
+    """/proc refuses new files even to root: a clear one-line error, exit 2, no temporary file left."""
+    code, _, err = _cli(["simulate", HMX, "-s", "grid.cells=40", "-o", "/proc/hotspots_test.nc"], capsys)
+    assert code == 2 and "/proc/hotspots_test.nc" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) <= 2  # the progress line and the error
+    assert not [p for p in os.listdir("/proc") if "hotspots_test" in p]
+
+
+def test_output_under_a_file_exit_2(tmp_path, capsys):
+    """An output folder that cannot be created (a file stands in its way) is bad input, not a crash."""
+    blocker = tmp_path / "blocker"
+    blocker.write_text("")
+    code, _, err = _cli(["simulate", HMX, "-o", blocker / "sub" / "x.nc"], capsys)
+    assert code == 2 and "cannot create the output folder" in err
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=st.text(max_size=200))
+def test_cli_random_yaml_gives_valid_config_or_clean_error(text, tmp_path_factory, capsys):
+    d = tmp_path_factory.mktemp("fuzz")
+    f = d / "c.yaml"
+    f.write_text(text, encoding="utf-8")
+    code, out, err = _cli(["check-config", f], capsys)
+    assert code in (0, 2)
+    assert "Traceback" not in err
+    if code == 2:
+        assert all(line.startswith("config error: ") for line in err.strip().splitlines())
+    else:
+        assert load_config(f).to_yaml() == out
+
+
+def test_deterministic_numerical_failure_exit_3_nothing_written(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv(INJECT_ENV, "deterministic")
+    out = tmp_path / "x.nc"
+    code, _, err = _cli(["simulate", HMX, "-s", "grid.cells=40", "-o", out], capsys)
+    assert code == 3
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith("numerical failure:") and "cell 20" in lines[-1]
+    assert not out.exists()
+
+
+def test_failed_realization_is_recorded_excluded_and_counted(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv(INJECT_ENV, "0:4")
+    cfg = load_config(QUICK, SMALL + ["porosity.sigma=[0.03]", "monte_carlo.max_failed_fraction=0.2"])
+    files = []
+    for c in range(cfg.n_chunks()):
+        ds = chunk_dataset(cfg, 0, c)
+        files.append(tmp_path / f"chunk_{c}.nc")
+        write_netcdf(ds, files[-1])
+    ds = xr.open_mfdataset(files, combine="nested", concat_dim="realization")
+    assert list(ds.status.values) == [0, 0, 0, 0, 1, 0]
+    assert int(ds.fail_cell.values[4]) == 20 and np.isnan(ds.T_ps.values[4]).all()
+    assert np.isfinite(ds.T_ps.values[[0, 1, 2, 3, 5]]).all()
+    ds.close()
+    prod = tmp_path / "prod.nc"
+    assert reduce_sigma(cfg, 0, files, prod) == 0
+    with xr.open_dataset(prod) as p:
+        assert int(p.n_failed) == 1 and int(p.n_realizations) == 6
+        assert list(p.failed_realizations.values) == [4] and int(p.probe_n) == 5
+    # above the allowed fraction the reduction fails loudly and writes nothing
+    strict = load_config(QUICK, SMALL + ["porosity.sigma=[0.03]", "monte_carlo.max_failed_fraction=0.1"])
+    prod2 = tmp_path / "prod2.nc"
+    assert reduce_sigma(strict, 0, files, prod2) == 3
+    assert "numerical failure" in capsys.readouterr().err and not prod2.exists()
+
+
+def test_killed_chunk_job_leaves_no_file_and_rerun_is_bit_identical(tmp_path):
+    """SIGKILL a run-chunk mid-run: nothing under the final name; the rerun equals an uninterrupted run."""
+    out = tmp_path / "chunk.nc"
+    args = [sys.executable, "-m", "pipeline.cli", "run-chunk", str(QUICK), "--sigma-index", "1", "--chunk", "0",
+            "-o", str(out), "-s", "monte_carlo.chunk_size=24", "-s", "grid.cells=200"]
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not out.exists()
+    assert subprocess.run(args, capture_output=True).returncode == 0
+    ref = tmp_path / "ref.nc"
+    assert subprocess.run(args[:-5] + [str(ref)] + args[-4:], capture_output=True).returncode == 0
+    with xr.open_dataset(out) as a, xr.open_dataset(ref) as b:
+        for v in a.data_vars:
+            np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
