@@ -215,26 +215,41 @@ def _log_floor(values) -> float:
     return 10.0 ** (math.floor(math.log10(v.min())) - 1)
 
 
-def _errorbar_log(ax, x, y, lo, hi, floor, color, marker, ls, label=None, ms=6):
-    """Error bars on a log axis: values <= 0 drawn hollow at ``floor``, lower bounds clipped at ``floor``."""
+def _errorbar_log(ax, x, y, lo, hi, floor, color, marker, ls="-", ms=6):
+    """Points with error bars on a log axis.
+
+    Estimates <= ``floor`` (zeros included) are drawn hollow at ``floor``; lower bounds below it are clipped
+    to it; the line (``ls``) joins only the estimates above the floor, so no trend is drawn through zeros.
+    Returns (anything drawn, any estimate drawn at the floor).
+    """
     x = np.asarray(x, float)
     y = np.asarray(y, float)
     lo = np.full_like(y, np.nan) if lo is None else np.asarray(lo, float)
     hi = np.full_like(y, np.nan) if hi is None else np.asarray(hi, float)
     ok = np.isfinite(y)
-    yp = np.where(ok & (y > 0), y, floor)
-    lo_p = np.where(np.isfinite(lo) & (lo > 0), lo, floor)
-    hi_p = np.where(np.isfinite(hi), np.maximum(hi, floor), yp)
-    lo_p = np.minimum(lo_p, yp)
-    hi_p = np.maximum(hi_p, yp)
+    pos = ok & (y > floor)
+    low = ok & ~pos
+    yp = np.where(pos, y, floor)
+    lo_p = np.minimum(np.where(np.isfinite(lo) & (lo > floor), lo, floor), yp)
+    hi_p = np.maximum(np.where(np.isfinite(hi), hi, yp), yp)
     if np.any(ok):
-        ax.errorbar(x[ok], yp[ok], yerr=[yp[ok] - lo_p[ok], hi_p[ok] - yp[ok]], color=color, ls=ls,
-                    marker="none", capsize=3, lw=1.2, label=None)
-        pos = ok & (y > 0)
-        zero = ok & ~(y > 0)
+        ax.errorbar(x[ok], yp[ok], yerr=[yp[ok] - lo_p[ok], hi_p[ok] - yp[ok]], color=color, ls="none",
+                    marker="none", capsize=3, lw=1.0, alpha=0.8)
+        if ls != "none":
+            ax.plot(x, np.where(pos, y, np.nan), color=color, ls=ls, lw=1)
         ax.plot(x[pos], yp[pos], ls="none", marker=marker, color=color, ms=ms)
-        ax.plot(x[zero], yp[zero], ls="none", marker=marker, mfc="white", mec=color, ms=ms)
-    return bool(np.any(ok))
+        ax.plot(x[low], yp[low], ls="none", marker=marker, mfc="white", mec=color, ms=ms)
+    return bool(np.any(ok)), bool(np.any(low))
+
+
+def _offsets(cv, n_series):
+    """Horizontal offsets that keep ``n_series`` series at the same CV_s apart (fraction of the spacing)."""
+    c = np.sort(np.asarray(cv, float)[np.isfinite(cv)])
+    gap = float(np.min(np.diff(c))) if c.size > 1 else 0.0
+    if not gap > 0:
+        gap = 0.5 * abs(c[0]) if c.size and c[0] != 0 else 1e-3
+    step = 0.5 * gap / max(n_series, 1)
+    return (np.arange(n_series) - 0.5 * (n_series - 1)) * step
 
 
 def _front_fit(p: xr.Dataset, init_mean):
