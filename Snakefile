@@ -3,12 +3,17 @@
 #   snakemake --cores 2                                   # the paper study
 #   snakemake --cores 2 --configfile configs/quick.yaml   # another study
 #   snakemake --cores 2 --config 'set=["grid.cells=400"]' # dotted overrides, like `hotspots -s`
+import os
+
 from pipeline.workflow import FIGURES, resolve
 
 CFG, CONFIG = resolve(config)
 OUT = f"results/{CFG.study}"
 SIGMAS = range(len(CFG.porosity.sigma))
 CHUNKS = range(CFG.n_chunks())
+
+
+ENV = "pipeline/envs/hotspots.yaml"
 
 
 report: "pipeline/report/workflow.rst"
@@ -27,6 +32,8 @@ rule warmup:
         f"{OUT}/.numba_warm",
     log:
         f"{OUT}/logs/warmup.log",
+    conda:
+        ENV
     shell:
         "hotspots warmup {input} -o {output} 2> {log}"
 
@@ -42,6 +49,8 @@ rule chunk:
     benchmark:
         f"{OUT}/benchmarks/chunk_s{{s}}_c{{c}}.tsv"
     threads: 1
+    conda:
+        ENV
     shell:
         "NUMBA_NUM_THREADS=1 hotspots run-chunk {input.config} --sigma-index {wildcards.s} --chunk {wildcards.c} "
         "-o {output} 2> {log}"
@@ -55,6 +64,8 @@ rule reduce:
         f"{OUT}/products/sigma_{{s}}.nc",
     log:
         f"{OUT}/logs/reduce_s{{s}}.log",
+    conda:
+        ENV
     shell:
         "hotspots reduce {input.config} --sigma-index {wildcards.s} -o {output} {input.chunks} 2> {log}"
 
@@ -67,6 +78,8 @@ rule summarize:
         f"{OUT}/products/summary.nc",
     log:
         f"{OUT}/logs/summarize.log",
+    conda:
+        ENV
     shell:
         "hotspots summarize {input.config} -o {output} {input.products} 2> {log}"
 
@@ -80,5 +93,9 @@ rule figures:
         [report(f"{OUT}/figures/{name}", category="Figures", caption="pipeline/report/figure.rst") for name in FIGURES],
     log:
         f"{OUT}/logs/figures.log",
+    params:
+        out_dir=lambda w, output: os.path.dirname(output[0]),
+    conda:
+        ENV
     shell:
-        "hotspots figures {input.config} --out-dir {OUT}/figures --summary {input.summary} {input.products} 2> {log}"
+        "hotspots figures {input.config} --out-dir {params.out_dir} --summary {input.summary} {input.products} 2> {log}"
