@@ -247,7 +247,9 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     if n_ok:
         data["example_alpha_s"] = (("x", "t"), d.alpha_s.isel(realization=0).transpose("x", "t").values, {"units": "1", "long_name": "alpha_s of the first realization that did not fail"})
         data["example_T_ps"] = (("x", "t"), d.T_ps.isel(realization=0).transpose("x", "t").values, {"units": "K", "long_name": "T_ps of the first realization that did not fail"})
-    coords = {"x": ds.x, "t": ds.t, "T_ig": ds.T_ig,
+    coords = {"x": ("x", x, {"units": "m", "long_name": "cell centre"}),
+              "t": ("t", t, {"units": "s", "long_name": "time"}),
+              "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold temperature"}),
               "offset": ("offset", PROBE_OFFSETS, {"units": "1", "long_name": "cells from x_h"}),
               "quantile": ("quantile", QUANTILES, {"units": "1", "long_name": "quantile level"}),
               "sigma": ((), sig, {"units": "1", "long_name": "standard deviation of the initial alpha_s"}),

@@ -1,0 +1,131 @@
+"""Reductions on synthetic chunk files whose answers are known in closed form (physics.md 6.4)."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pipeline.config import load_config
+from pipeline.reduce import DROP_CELLS, reduce_sigma, summarize
+from pipeline.simulate import write_netcdf
+
+ROOT = Path(__file__).resolve().parents[1]
+R, NX, NT = 40, 20, 11
+T_END = 10e-6
+T_IG = [600.0, 650.0]
+
+
+def _cfg(**extra):
+    sets = [f"monte_carlo.realizations={R}", "monte_carlo.chunk_size=25", f"grid.cells={NX}", "grid.length=0.002",
+            f"time.t_end={T_END}", f"time.output_interval={T_END / (NT - 1)}", f"analysis.T_ig={T_IG}",
+            "analysis.probe.t=5.0e-6", "porosity.sigma=[0.03, 0.05]", "monte_carlo.max_failed_fraction=0.1"]
+    return load_config(ROOT / "configs" / "quick.yaml", sets + [f"{k}={v}" for k, v in extra.items()])
+
+
+def _synthetic(cfg, sigma_index, failed=()):
+    """Front at cell 2 + k at frame k; T_ps = 300 + 10 r on the front cell of realization r, 300 K elsewhere."""
+    x = (np.arange(NX) + 0.5) * cfg.dx
+    t = np.linspace(0, T_END, NT)
+    a = np.full((R, NX, NT), 0.8)
+    T = np.full((R, NX, NT), 300.0)
+    for k in range(NT):
+        a[:, : 2 + k, k] = 0.97
+        T[:, 2 + k, k] = 300.0 + 10.0 * np.arange(R)
+    rate = 1e-3 * T
+    # residence accumulators: realization r spends r * 1e-7 s above the first threshold in each of cells 0..9
+    ta = np.zeros((R, NX, len(T_IG)))
+    ta[:, :10, 0] = (np.arange(R) * 1e-7)[:, None]
+    la = 0.5 * ta
+    status = np.zeros(R, dtype=np.int32)
+    for r in failed:
+        status[r] = 1
+        a[r] = T[r] = rate[r] = np.nan
+    ds = xr.Dataset(
+        {"alpha_s": (("realization", "x", "t"), a, {"units": "1"}),
+         "T_ps": (("realization", "x", "t"), T, {"units": "K"}),
+         "rate": (("realization", "x", "t"), rate, {"units": "s-1"}),
+         "time_above": (("realization", "x", "T_ig"), ta, {"units": "s"}),
+         "longest_above": (("realization", "x", "T_ig"), la, {"units": "s"}),
+         "T_ps_max": (("realization", "x"), T.max(axis=2), {"units": "K"}),
+         "E_hs_max": (("realization",), np.full(R, 100.0), {"units": "J kg-1"}),
+         "alpha_s_initial": (("realization", "x"), a[:, :, 0], {"units": "1"}),
+         "rejections": (("realization",), np.zeros(R, dtype=np.int64), {"units": "1"}),
+         "status": (("realization",), status, {"units": "1"})},
+        coords={"realization": np.arange(R), "x": x, "t": t, "T_ig": T_IG,
+                "sigma": cfg.porosity.sigma[sigma_index], "sigma_index": sigma_index},
+        attrs={"preset": "synthetic"})
+    return ds
+
+
+@pytest.fixture()
+def files(tmp_path):
+    cfg = _cfg()
+    out = []
+    for s, failed in ((0, ()), (1, (39,))):
+        ds = _synthetic(cfg, s, failed)
+        chunk = []
+        for c, sl in enumerate((slice(0, 25), slice(25, R))):
+            f = tmp_path / f"s{s}_c{c}.nc"
+            write_netcdf(ds.isel(realization=sl), f, "float64")
+            chunk.append(f)
+        prod = tmp_path / f"prod_{s}.nc"
+        assert reduce_sigma(cfg, s, chunk, prod) == 0
+        out.append(prod)
+    return cfg, out, tmp_path
+
+
+def test_probe_exceedance_and_front(files):
+    cfg, (p0, p1), _ = files
+    with xr.open_dataset(p0) as p:
+        assert float(p.t_h) == pytest.approx(5e-6)
+        assert float(p.x_h) == pytest.approx((7 + 0.5) * cfg.dx)  # front cell 2 + 5 at frame 5
+        # T = 300 + 10 r > 600 for r = 31..39 (9 of 40); > 650 for r = 36..39 (4)
+        np.testing.assert_allclose(p.probe_exceedance.values, [9 / 40, 4 / 40])
+        np.testing.assert_allclose(p.front_exceedance.values, [9 / 40, 4 / 40])
+        assert (p.probe_exceedance_lo <= p.probe_exceedance).all() and (p.probe_exceedance <= p.probe_exceedance_hi).all()
+        # one cell ahead of the front nothing is hot
+        assert float(p.probe_offset_exceedance.sel(offset=1)[0]) == 0.0
+        # ensemble exceedance field: only the front cell at each frame
+        ex = p.exceedance.sel(T_ig=600.0).values
+        assert ex[7, 5] == pytest.approx(9 / 40) and ex[8, 5] == 0 and ex[7, 6] == 0
+        assert p.mean_T_ps.values[7, 5] == pytest.approx(300 + 10 * np.arange(R).mean())
+    with xr.open_dataset(p1) as p:  # realization 39 failed: excluded and counted
+        assert int(p.n_failed) == 1 and int(p.probe_n) == 39
+        np.testing.assert_allclose(p.probe_exceedance.values, [8 / 39, 3 / 39])
+
+
+def test_pooled_and_residence_statistics(files):
+    cfg, (p0, _), _ = files
+    with xr.open_dataset(p0) as p:
+        # sum over cells >= DROP_CELLS of r 1e-7 over cells 0..9, divided by (NX - DROP) t_end, averaged over r
+        expected = np.mean(np.arange(R) * 1e-7 * (10 - DROP_CELLS)) / ((NX - DROP_CELLS) * T_END)
+        assert float(p.pooled_exceedance[0]) == pytest.approx(expected, rel=1e-12)
+        assert float(p.pooled_exceedance[1]) == 0.0
+        # (cell, realization) pairs with any time above: r >= 1 in cells 2..9
+        assert float(p.fraction_any_above[0]) == pytest.approx((R - 1) / R * (10 - DROP_CELLS) / (NX - DROP_CELLS))
+        assert int(p.time_above_n[0]) == (R - 1) * (10 - DROP_CELLS) and int(p.time_above_n[1]) == 0
+        assert float(p.time_above_quantile.sel(quantile=0.5)[0]) == pytest.approx(np.median(np.arange(1, R)) * 1e-7)
+        cdf = p.time_above_cdf.values[0]
+        assert cdf[0] == pytest.approx(0.0, abs=1e-12) and cdf[-1] == pytest.approx(1.0, abs=1e-3)
+        assert np.isnan(p.time_above_cdf.values[1]).all()  # no samples: NaN, not a made-up density
+        assert int(p.energy_budget_exceeded) == 0  # E_hs 100 J/kg < u_p^2/2 = 1800 J/kg
+
+
+def test_summary_stacks_sigma(files):
+    cfg, prods, tmp = files
+    out = tmp / "summary.nc"
+    assert summarize(cfg, prods[::-1], out) == 0
+    with xr.open_dataset(out) as s:
+        np.testing.assert_allclose(s.sigma.values, [0.03, 0.05])
+        assert s.probe_exceedance.dims == ("sigma", "T_ig")
+        np.testing.assert_allclose(s.CV_s.values, [0.03 / 0.8, 0.05 / 0.8])
+        np.testing.assert_allclose(s.CV_g.values, [0.03 / 0.2, 0.05 / 0.2])
+        assert list(s.n_failed.values) == [0, 1]
+        for v in s.variables.values():
+            assert "units" in v.attrs
+
+
+def test_reduce_rejects_incomplete_sets(files, capsys):
+    cfg, _, tmp = files
+    assert reduce_sigma(cfg, 0, [tmp / "s0_c0.nc"], tmp / "bad.nc") == 2  # realizations 25..39 missing
+    assert "expected 0..39" in capsys.readouterr().err and not (tmp / "bad.nc").exists()
