@@ -105,8 +105,6 @@ class Study:
             self.summary = xr.Dataset(coords={"sigma": self.sigma})
         self.n = len(self.products)
         attrs = dict(self.summary.attrs) or dict(self.products[0].attrs)
-        if not attrs:
-            attrs = dict(self.products[0].attrs)
         self.preset = str(attrs.get("preset", getattr(cfg, "preset", "?")))
         self.study = str(attrs.get("study", getattr(cfg, "study", "?")))
         for name, val in (("preset", self.preset), ("study", self.study)):
@@ -233,8 +231,10 @@ def _errorbar_log(ax, x, y, lo, hi, floor, color, marker, ls="-", ms=6):
     lo_p = np.minimum(np.where(np.isfinite(lo) & (lo > floor), lo, floor), yp)
     hi_p = np.maximum(np.where(np.isfinite(hi), hi, yp), yp)
     if np.any(ok):
-        ax.errorbar(x[ok], yp[ok], yerr=[yp[ok] - lo_p[ok], hi_p[ok] - yp[ok]], color=color, ls="none",
-                    marker="none", capsize=3, lw=1.0, alpha=0.8)
+        for sel, alpha in ((pos, 0.9), (low, 0.45)):  # bars of zero estimates drawn lighter
+            if np.any(sel):
+                ax.errorbar(x[sel], yp[sel], yerr=[yp[sel] - lo_p[sel], hi_p[sel] - yp[sel]], color=color,
+                            ls="none", marker="none", capsize=2.5, lw=1.0, alpha=alpha)
         if ls != "none":
             ax.plot(x, np.where(pos, y, np.nan), color=color, ls=ls, lw=1)
         ax.plot(x[pos], yp[pos], ls="none", marker=marker, color=color, ms=ms)
@@ -248,7 +248,9 @@ def _offsets(cv, n_series):
     gap = float(np.min(np.diff(c))) if c.size > 1 else 0.0
     if not gap > 0:
         gap = 0.5 * abs(c[0]) if c.size and c[0] != 0 else 1e-3
-    step = 0.5 * gap / max(n_series, 1)
+    span = float(c[-1] - c[0]) if c.size > 1 else gap
+    total = min(0.35 * gap, 0.12 * span)
+    step = total / max(n_series - 1, 1)
     return (np.arange(n_series) - 0.5 * (n_series - 1)) * step
 
 
@@ -291,6 +293,11 @@ def _front_fit(p: xr.Dataset, init_mean):
         return None
     v, x0 = np.polyfit(tf, xf, 1)
     return np.asarray(tf), np.asarray(xf), float(v), float(x0)
+
+
+def _single_sigma_xlim(ax, st):
+    if st.n == 1 and np.isfinite(st.cv[0]) and st.cv[0] > 0:
+        ax.set_xlim(0.5 * st.cv[0], 1.5 * st.cv[0])
 
 
 def _pick_threshold(T_ig, want=FIG7_T_IG):
@@ -348,16 +355,16 @@ def fig4_means(st: Study, path: Path) -> str:
         lo = lo.values if lo is not None else None
         hi = hi.values if hi is not None else None
         floor = _log_floor([r.values, lo, hi])
-        _errorbar_log(ax_r, st.cv, r.values, lo, hi, floor, "C0", "o", "-")
-        ax_r.plot(st.cv, np.where(r.values > 0, r.values, floor), color="C0", lw=1)
+        _, low = _errorbar_log(ax_r, st.cv, r.values, lo, hi, floor, "C0", "o", "-")
         ax_r.set_yscale("log")
         handles = [Line2D([], [], color="C0", marker="o", label="<Rdot>_s, bootstrap 95 % CI")]
-        if np.any(~(r.values > 0)):
+        if low:
             handles.append(Line2D([], [], color="C0", marker="o", mfc="white", ls="none",
                                   label=f"zero, drawn at floor {floor:.0e}"))
         ax_r.legend(handles=handles, fontsize=8)
     else:
         _note(ax_r, "no samples: mean_rate_spacetime missing or NaN")
+    _single_sigma_xlim(ax_r, st)
     ax_r.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="space-time mean <Rdot>_s [s⁻¹]",
              title=f"<Rdot>_s over (x, t) (first {DROP_CELLS} cells dropped)")
     ax_r.grid(alpha=0.3, which="both")
@@ -382,7 +389,7 @@ def fig4_means(st: Study, path: Path) -> str:
     if drawn:
         ax_T.legend(fontsize=8, title="ensemble mean (no interval in products)", title_fontsize=7)
     else:
-        _note(ax_T, "no samples: mean_T_ps missing")
+        _note(ax_T, "not drawn: mean_T_ps is not in the products")
     ax_T.grid(alpha=0.3)
 
     # (c) space-time mean temperature vs CV_s: "nearly independent of sigma"
@@ -398,6 +405,7 @@ def fig4_means(st: Study, path: Path) -> str:
         ax_Ts.legend(fontsize=8)
     else:
         _note(ax_Ts, "no samples: mean_T_ps_spacetime missing or NaN")
+    _single_sigma_xlim(ax_Ts, st)
     ax_Ts.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="space-time mean <T_ps>_s [K]",
               title="<T_ps>_s over (x, t) vs CV_s")
     ax_Ts.grid(alpha=0.3)
@@ -416,8 +424,9 @@ def fig5_fields(st: Study, path: Path) -> str:
     fit = _front_fit(p, init_mean)
     x_h, t_h = _val(p, "x_h"), _val(p, "t_h")
     for ax, name, what in ((ax_r, "mean_rate", "<Rdot>_s [s⁻¹]"), (ax_T, "mean_T_ps", "<T_ps>_s [K]")):
+        ax.set(xlabel="x [mm]", ylabel="t [µs]", title=f"{what.split(' ')[0]}(x, t), {st.sig_label(i)}")
         if name not in p or x.size == 0:
-            _note(ax, f"no samples: {name} missing")
+            _note(ax, f"not drawn: {name} is not in the product")
             continue
         z = p[name].transpose("x", "t").values[DROP_CELLS:, :].astype(float).T  # (t, x)
         if name == "mean_rate":
@@ -439,13 +448,12 @@ def fig5_fields(st: Study, path: Path) -> str:
             tl = np.linspace(t.min(), t.max(), 50) / UM
             xl = (x0 + v * tl) * MM
             keep = (xl >= x.min()) & (xl <= x.max())
-            ax.plot(xl[keep], tl[keep] * UM, color="white", ls="--", lw=1.3,
+            ax.plot(xl[keep], tl[keep] * UM, color="white", ls="--", lw=1.0, alpha=0.9,
                     label=f"front fit x = v t + x0, v = {v:.0f} m/s")
         if np.isfinite(x_h) and np.isfinite(t_h):
             ax.plot([x_h * MM], [t_h * UM], marker="x", color="cyan", ms=9, mew=2, ls="none",
                     label=f"probe (x_h, t_h) = ({x_h * MM:.3g} mm, {t_h * UM:.3g} µs)")
         ax.legend(fontsize=7, loc="upper left", framealpha=0.7)
-        ax.set(xlabel="x [mm]", ylabel="t [µs]", title=f"{what.split(' ')[0]}(x, t), {st.sig_label(i)}")
     if fit is None:
         for ax in (ax_r, ax_T):
             ax.text(0.98, 0.02, "no front fit (no <α_s> front found)", transform=ax.transAxes, ha="right",
@@ -457,7 +465,7 @@ def fig5_fields(st: Study, path: Path) -> str:
 
 
 def fig6_probe(st: Study, path: Path) -> str:
-    fig, (ax_c, ax_p) = _figure(2, width=6.0)
+    fig, (ax_c, ax_p) = _figure(2, width=6.6)
     # left: KDE CDFs at the probe
     drawn = False
     missing = []
@@ -469,20 +477,27 @@ def fig6_probe(st: Study, path: Path) -> str:
                     missing.append(f"σ = {st.sigma[i]:g}: no {prefix} KDE")
                 continue
             if not _finite(p[c].values):
-                missing.append(f"σ = {st.sigma[i]:g} {what}: no samples")
+                n = _val(p, f"{prefix}_n", 0.0)
+                why = f"KDE undefined (zero spread, n = {int(n)})" if np.isfinite(n) and n > 0 else "no samples"
+                missing.append(f"σ = {st.sigma[i]:g} {what}: {why}")
                 continue
-            extra = f", x_h = {_val(p, 'x_h') * MM:.3g} mm" if prefix == "probe" and "x_h" in p else ""
-            ax_c.plot(p[g].values, p[c].values, color=st.colors[i], ls=ls, lw=1.3,
-                      label=f"σ = {st.sigma[i]:g} {what}{extra}")
+            ax_c.plot(p[g].values, p[c].values, color=st.colors[i], ls=ls, lw=1.3)
             drawn = True
     for j, T in enumerate(st.T_ig):
         ax_c.axvline(T, color=st.t_colors[j], ls=":", lw=1.2)
         ax_c.text(T, 0.02, f" {T:g} K", color=st.t_colors[j], rotation=90, fontsize=7, va="bottom",
                   transform=ax_c.get_xaxis_transform())
     if drawn:
-        ax_c.legend(fontsize=7, loc="center right")
+        handles = []
+        for i, p in enumerate(st.products):
+            x_h = _val(p, "x_h")
+            extra = f", x_h = {x_h * MM:.3g} mm" if np.isfinite(x_h) else ""
+            handles.append(Line2D([], [], color=st.colors[i], lw=2, label=f"σ = {st.sigma[i]:g}{extra}"))
+        handles += [Line2D([], [], color="0.3", ls="-", label="fixed-point probe"),
+                    Line2D([], [], color="0.3", ls="--", label="front-following probe")]
+        ax_c.legend(handles=handles, fontsize=7, loc="upper left", framealpha=0.85)
     if missing:
-        _note(ax_c, "\n".join(missing), y=0.82 if drawn else 0.5)
+        _note(ax_c, "\n".join(missing), y=0.35 if drawn else 0.5)
     t_h = _val(st.products[0], "t_h")
     when = f"t_h = {t_h * UM:.3g} µs" if np.isfinite(t_h) else "t_h"
     ax_c.set(xlabel="T_ps [K]", ylabel="F(T_ps) [-]", ylim=(-0.02, 1.02),
@@ -497,44 +512,58 @@ def fig6_probe(st: Study, path: Path) -> str:
         ("probe_kde_exceedance", "x", "none", "fixed probe, 1 − F_KDE(T_ig)"),
     ]
     data = {}
-    for name, *_ in est:
+    omitted = []
+    for name, _, _, what in est:
         d = st.across(name)
         if d is None or "T_ig" not in d.dims:
             continue
         d = d.transpose("sigma", "T_ig")
         lo = st.across(f"{name}_lo")
         hi = st.across(f"{name}_hi")
-        data[name] = (d.values, None if lo is None else lo.transpose("sigma", "T_ig").values,
-                      None if hi is None else hi.transpose("sigma", "T_ig").values)
-    floor = _log_floor([a for v in data.values() for a in v])
-    span = (np.nanmax(st.cv) - np.nanmin(st.cv)) if st.n > 1 else max(abs(st.cv[0]), 1e-3)
-    any_zero = False
+        y = d.values.astype(float)
+        lo = None if lo is None else lo.transpose("sigma", "T_ig").values.astype(float)
+        hi = None if hi is None else hi.transpose("sigma", "T_ig").values.astype(float)
+        n = st.across(name.split("_")[0] + "_n") if name != "pooled_exceedance" else None
+        if n is not None:  # a probe without samples reports 0/max(n, 1): no estimate, not a zero
+            empty = np.asarray(n.values).reshape(-1) == 0
+            y[empty] = np.nan
+            if np.any(empty) and name != "probe_kde_exceedance":
+                omitted.append(f"{what.split(',')[0]}: no samples at σ = "
+                               + ", ".join(f"{s:g}" for s in st.sigma[empty]) + " (not drawn)")
+        data[name] = (y, lo, hi)
+    # The floor follows the empirical and pooled estimates and their lower bounds (not the KDE tails,
+    # which are not resolved far below them, nor the upper bounds).
+    floor = max(_log_floor([a for name, (y, lo, _) in data.items() if name != "probe_kde_exceedance"
+                            for a in (y, lo)]), 1e-9)
+    n_T = st.T_ig.size
+    offs = _offsets(st.cv, len(data) * max(n_T, 1))
+    any_low = False
     drawn = False
-    for k, (name, marker, ls, _) in enumerate(est):
+    q = 0
+    for name, marker, ls, _ in est:
         if name not in data:
             continue
         y, lo, hi = data[name]
-        xo = st.cv + (k - 1.5) * 0.012 * span
-        for j in range(min(st.T_ig.size, y.shape[1])):
-            col = st.t_colors[j]
-            yy = y[:, j]
-            ok = _errorbar_log(ax_p, xo, yy, None if lo is None else lo[:, j], None if hi is None else hi[:, j],
-                               floor, col, marker, "none")
-            if ok and ls != "none":
-                ax_p.plot(xo, np.where(yy > 0, yy, floor), color=col, ls=ls, lw=1)
-            any_zero = any_zero or bool(np.any(np.isfinite(yy) & ~(yy > 0)))
+        for j in range(min(n_T, y.shape[1])):
+            ok, low = _errorbar_log(ax_p, st.cv + offs[q], y[:, j], None if lo is None else lo[:, j],
+                                    None if hi is None else hi[:, j], floor, st.t_colors[j], marker, ls)
+            q += 1
+            any_low = any_low or low
             drawn = drawn or ok
     ax_p.set_yscale("log")
     ax_p.set_ylim(floor / 2, 1.5)
+    _single_sigma_xlim(ax_p, st)
     handles = [Line2D([], [], color=st.t_colors[j], lw=3, label=f"T_ig = {T:g} K") for j, T in enumerate(st.T_ig)]
-    handles += [Line2D([], [], color="0.3", marker=m, ls=ls if ls != "none" else "none", label=lab)
-                for name, m, ls, lab in est if name in data]
-    if any_zero:
+    handles += [Line2D([], [], color="0.3", marker=m, ls=ls, label=lab) for name, m, ls, lab in est if name in data]
+    if any_low:
         handles.append(Line2D([], [], color="0.3", marker="o", mfc="white", ls="none",
-                              label=f"hollow: estimate 0, drawn at floor {floor:.0e}"))
-    ax_p.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.8)
+                              label=f"hollow: estimate 0 (or below {floor:.0e}),\ndrawn at that floor"))
+    ax_p.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9,
+                title="symbols offset in CV_s\nfor legibility", title_fontsize=7)
     if not drawn:
-        _note(ax_p, "no samples: no exceedance estimates in the inputs")
+        omitted.insert(0, "no samples: no exceedance estimates in the inputs")
+    if omitted:
+        _note(ax_p, "\n".join(omitted), y=0.5 if not drawn else 0.85)
     ax_p.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="P[T_ps > T_ig] [-]",
              title="exceedance probability vs CV_s")
     ax_p.grid(alpha=0.3, which="both")
@@ -549,20 +578,17 @@ def fig7_residence(st: Study, path: Path) -> str:
     fig, (ax_c, ax_d) = _figure(2, width=6.0)
     j = _pick_threshold(st.T_ig)
     T = st.T_ig[j] if j is not None else float("nan")
-    lines = []
+
+    def at_j(ds, name):
+        v = _val(ds, name)
+        return float(v[j]) if np.ndim(v) and j is not None and j < np.size(v) else float("nan")
+
+    handles = []
     drawn = False
     for i, p in enumerate(st.products):
         col = st.colors[i]
-        frac = _val(p, "fraction_any_above")
-        lo, hi = _val(p, "fraction_any_above_lo"), _val(p, "fraction_any_above_hi")
-        n_pos = _val(p, "time_above_n")
-        pick = (lambda a: float(a[j]) if np.ndim(a) and j is not None and j < np.size(a) else float("nan"))
-        f_txt = f"σ = {st.sigma[i]:g}: {pick(frac):.3g} [{pick(lo):.3g}, {pick(hi):.3g}]"
-        if np.isfinite(pick(n_pos)):
-            f_txt += f", n = {int(pick(n_pos))}"
-        lines.append(f_txt)
         got = False
-        for name, ls, what in (("time_above", "-", "total time"), ("longest_above", "--", "longest interval")):
+        for name, ls in (("time_above", "-"), ("longest_above", "--")):
             g, c, d = f"{name}_grid", f"{name}_cdf", f"{name}_pdf"
             if j is None or g not in p or c not in p:
                 continue
@@ -570,27 +596,35 @@ def fig7_residence(st: Study, path: Path) -> str:
             cdf = p[c].transpose("T_ig", "tau_point").values[j]
             if not _finite(cdf):
                 continue
-            ax_c.plot(grid, cdf, color=col, ls=ls, lw=1.3, label=f"σ = {st.sigma[i]:g}, {what}")
+            ax_c.plot(grid, cdf, color=col, ls=ls, lw=1.3)
             if d in p:
-                pdf = p[d].transpose("T_ig", "tau_point").values[j] / UM  # per µs
-                ax_d.plot(grid, pdf, color=col, ls=ls, lw=1.3, label=f"σ = {st.sigma[i]:g}, {what}")
+                ax_d.plot(grid, p[d].transpose("T_ig", "tau_point").values[j] / UM, color=col, ls=ls, lw=1.3)
             got = True
+        frac, lo, hi = (at_j(p, f"fraction_any_above{s}") for s in ("", "_lo", "_hi"))
+        n_pos = at_j(p, "time_above_n")
+        label = f"σ = {st.sigma[i]:g}: {frac:.3g} [{lo:.3g}, {hi:.3g}]"
+        if np.isfinite(n_pos):
+            label += f", n = {int(n_pos)}"
         if not got:
-            lines[-1] += " (no samples above)"
+            label += " — no samples above"
+        handles.append(Line2D([], [], color=col, lw=2 if got else 0, marker=None if got else "o",
+                              mfc="white", label=label))
         drawn = drawn or got
+    styles = [Line2D([], [], color="0.3", ls="-", label="total time above T_ig"),
+              Line2D([], [], color="0.3", ls="--", label="longest contiguous interval")]
+    ax_c.legend(handles=handles, fontsize=7, loc="lower right", framealpha=0.9,
+                title="fraction of (cell, realization) pairs with τ > 0\n[bootstrap 95 %], n = pairs",
+                title_fontsize=7)
+    ax_d.legend(handles=styles, fontsize=7, loc="upper right")
     for ax in (ax_c, ax_d):
-        if drawn:
-            ax.legend(fontsize=7, loc="center right")
-        else:
-            _note(ax, f"no samples: no (cell, realization) pair above {T:g} K")
+        if not drawn:
+            _note(ax, f"no samples: no (cell, realization) pair above {T:g} K", y=0.7)
         ax.grid(alpha=0.3)
         ax.set_xlabel(f"time above T_ig = {T:g} K [µs]")
         ax.set_xlim(left=0)
-    ax_c.set(ylabel="F(τ) [-]", title="reflected KDE CDF (solid: total τ, dashed: longest interval)")
+    ax_c.set(ylabel="F(τ) [-]", ylim=(-0.02, 1.02),
+             title="reflected KDE CDF (solid: total τ, dashed: longest interval)")
     ax_d.set(ylabel="f(τ) [µs⁻¹]", title="reflected KDE PDF (zeros removed, pooled over x and realizations)")
-    ax_c.text(0.98, 0.03, "fraction of (cell, realization) pairs with τ > 0\n[bootstrap 95 %]:\n" + "\n".join(lines),
-              transform=ax_c.transAxes, ha="right", va="bottom", fontsize=7,
-              bbox=dict(boxstyle="round", fc="white", ec="0.6", alpha=0.85))
     _finish(fig, st, f"Fig. 7: residence time above T_ig = {T:g} K", path)
     return (f"Fig. 7: reflected-KDE CDF (left) and PDF (right) of the total time above T_ig = {T:g} K (solid) and "
             "of the longest contiguous interval (dashed) per sigma, pooled over cells and realizations with zeros "
@@ -620,7 +654,9 @@ def convergence_probe(st: Study, path: Path) -> str:
             N = np.arange(1, s.size + 1)
             lo, hi = stats.wilson_interval(k, N)
             col = st.colors[i]
-            ax.fill_between(N, lo, hi, color=col, alpha=0.2, lw=0, step="post")
+            ax.fill_between(N, lo, hi, color=col, alpha=0.12, lw=0, step="post")
+            ax.step(N, lo, where="post", color=col, lw=0.6, ls=":")
+            ax.step(N, hi, where="post", color=col, lw=0.6, ls=":")
             ax.step(N, k / N, where="post", color=col, lw=1.3,
                     label=f"{st.sig_label(i)}: {int(k[-1])}/{s.size} above")
             drawn = True
@@ -666,7 +702,11 @@ def make_figures(cfg, summary_path, product_paths, out_dir) -> int:
         products = [_open(f) for f in product_paths]
         if not products:
             raise InputError("no product files given")
-        st = Study(cfg, summary, products, summary_path, list(product_paths))
+        try:
+            st = Study(cfg, summary, products, summary_path, list(product_paths))
+        except (ValueError, TypeError, KeyError, IndexError) as e:  # malformed coordinates or attributes
+            raise InputError(f"{summary_path} and the products do not form a hotspots figure set: "
+                             f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}") from None
     except InputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

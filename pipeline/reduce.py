@@ -68,6 +68,7 @@ def _kde_block(samples, prefix, grid_dim, T_ig):
     x = np.asarray(samples, float)
     x = x[np.isfinite(x)]
     n = x.size
+    label = {"probe": "fixed-point probe", "front": "front-following probe"}[prefix]
     k = np.array([(x > T).sum() for T in T_ig])
     lo, hi = stats.wilson_interval(k, np.full_like(k, n))
     grid = stats.kde_grid(x, 100)
@@ -78,13 +79,13 @@ def _kde_block(samples, prefix, grid_dim, T_ig):
     else:
         cdf_T = np.full(len(T_ig), np.nan)
     return {
-        f"{prefix}_exceedance": (("T_ig",), k / max(n, 1), {"units": "1", "long_name": f"{prefix} probe: fraction of realizations with T_ps > T_ig"}),
+        f"{prefix}_exceedance": (("T_ig",), k / n if n else np.full(len(T_ig), np.nan), {"units": "1", "long_name": f"{label}: fraction of realizations with T_ps > T_ig"}),
         f"{prefix}_exceedance_lo": (("T_ig",), lo, {"units": "1", "long_name": "Wilson 95 % interval, lower"}),
         f"{prefix}_exceedance_hi": (("T_ig",), hi, {"units": "1", "long_name": "Wilson 95 % interval, upper"}),
-        f"{prefix}_kde_exceedance": (("T_ig",), 1.0 - cdf_T, {"units": "1", "long_name": f"{prefix} probe: 1 - F_KDE(T_ig)"}),
-        f"{prefix}_T_grid": ((grid_dim,), grid, {"units": "K", "long_name": f"{prefix} probe: KDE evaluation points"}),
-        f"{prefix}_pdf": ((grid_dim,), pdf, {"units": "K-1", "long_name": f"{prefix} probe: KDE density of T_ps"}),
-        f"{prefix}_cdf": ((grid_dim,), cdf, {"units": "1", "long_name": f"{prefix} probe: KDE CDF of T_ps"}),
+        f"{prefix}_kde_exceedance": (("T_ig",), 1.0 - cdf_T, {"units": "1", "long_name": f"{label}: 1 - F_KDE(T_ig)"}),
+        f"{prefix}_T_grid": ((grid_dim,), grid, {"units": "K", "long_name": f"{label}: KDE evaluation points"}),
+        f"{prefix}_pdf": ((grid_dim,), pdf, {"units": "K-1", "long_name": f"{label}: KDE density of T_ps"}),
+        f"{prefix}_cdf": ((grid_dim,), cdf, {"units": "1", "long_name": f"{label}: KDE CDF of T_ps"}),
         f"{prefix}_bandwidth": ((), h, {"units": "K", "long_name": "KDE bandwidth (MATLAB ksdensity rule)"}),
         f"{prefix}_n": ((), n, {"units": "1", "long_name": "number of samples"}),
     }
@@ -111,7 +112,7 @@ def _residence_block(values, name, T_ig):
         f"{name}_pdf": (("T_ig", "tau_point"), pdf, {"units": "s-1", "long_name": f"{what} time above T_ig (> 0): reflected KDE density"}),
         f"{name}_cdf": (("T_ig", "tau_point"), cdf, {"units": "1", "long_name": f"{what} time above T_ig (> 0): reflected KDE CDF"}),
         f"{name}_quantile": (("T_ig", "quantile"), quant, {"units": "s", "long_name": f"quantiles of the {what} time above T_ig (> 0)"}),
-        f"{name}_n": (("T_ig",), count, {"units": "1", "long_name": "number of (cell, realization) pairs with time above > 0"}),
+        f"{name}_n": (("T_ig",), count, {"units": "1", "long_name": f"number of (cell, realization) pairs with {what} time above > 0"}),
     }
 
 
