@@ -57,6 +57,15 @@ def front_cell(alpha, level, start=DROP_CELLS):
     return int(below[0] + start) if below.size else -1
 
 
+def front_position(alpha, x, level, start=DROP_CELLS):
+    """Interpolated position where alpha_s first falls below ``level`` (from the piston); NaN if it never does."""
+    i = front_cell(alpha, level, start)
+    if i <= 0:
+        return np.nan
+    f = (alpha[i - 1] - level) / (alpha[i - 1] - alpha[i])
+    return x[i - 1] + f * (x[i] - x[i - 1])
+
+
 def front_levels(mean_alpha_th, alpha_init):
     """Initial and compacted alpha_s and their midpoint, from the ensemble-mean profile at t_h."""
     compacted = float(np.nanmax(mean_alpha_th[DROP_CELLS:]))
@@ -188,11 +197,11 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     # probe time: the saved frame at or just below analysis.probe.t
     k_h = int(np.searchsorted(t, cfg.analysis.probe.t * (1 + 1e-9), side="right") - 1)
     a_init, a_comp, level = front_levels(mean_alpha.values[:, k_h], cfg.porosity.mean)
-    i_front = front_cell(mean_alpha.values[:, k_h], level)
+    x_front = front_position(mean_alpha.values[:, k_h], x, level)
     if cfg.analysis.probe.x == "auto":
-        if i_front < 0:
+        if not np.isfinite(x_front):
             raise ReductionError("analysis.probe: no compaction front in the ensemble mean at t_h; choose probe.x")
-        i_h = i_front
+        i_h = int(np.argmin(np.abs(x - x_front)))  # the cell centre nearest to the mean front
     else:
         i_h = int(np.argmin(np.abs(x - float(cfg.analysis.probe.x))))
     T_h = d.T_ps.isel(t=k_h).transpose("realization", "x").values  # one frame, in memory
@@ -243,6 +252,7 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     data["CV_s"] = ((), sig / cfg.porosity.mean, {"units": "1", "long_name": "sigma / mean(alpha_s) (the paper's figure axis)"})
     data["CV_g"] = ((), sig / (1 - cfg.porosity.mean), {"units": "1", "long_name": "sigma / mean(alpha_g)"})
     data["x_h"] = ((), x[i_h], {"units": "m", "long_name": "probe position"})
+    data["x_front_mean"] = ((), x_front, {"units": "m", "long_name": "ensemble-mean front position at t_h (interpolated)"})
     data["t_h"] = ((), t[k_h], {"units": "s", "long_name": "probe time (saved frame at or below analysis.probe.t)"})
     data["alpha_s_compacted"] = ((), a_comp, {"units": "1", "long_name": "compacted alpha_s (max of <alpha_s> at t_h)"})
     if n_ok:
@@ -259,8 +269,8 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     out.attrs.update({
         "pooled_statistics": f"time-weighted over every time step; the first {DROP_CELLS} cells beside the piston are dropped",
         "kde_bandwidth_rule": "Gaussian kernel, h = MAD/0.6745 (4/(3N))^(1/5) (MATLAB ksdensity default); residence times reflected at 0",
-        "probe_rule": "t_h: saved frame at or below analysis.probe.t; x_h: first cell from the piston where <alpha_s> falls below "
-                      "the midpoint of its initial value and its maximum at t_h (x: auto)",
+        "probe_rule": "t_h: saved frame at or below analysis.probe.t; x_h (x: auto): the cell centre nearest to where <alpha_s>, "
+                      "scanned from the piston, first falls below the midpoint of its initial value and its maximum at t_h",
         "excluded_realizations": f"{n_failed} failed realizations excluded of {n_total}",
     })
     return out

@@ -23,13 +23,14 @@ def _cfg(**extra):
 
 
 def _synthetic(cfg, sigma_index, failed=()):
-    """Front at cell 2 + k at frame k; T_ps = 300 + 10 r on the front cell of realization r, 300 K elsewhere."""
+    """Front in cell 2 + k at frame k; T_ps = 300 + 10 r on the front cell of realization r, 300 K elsewhere."""
     x = (np.arange(NX) + 0.5) * cfg.dx
     t = np.linspace(0, T_END, NT)
     a = np.full((R, NX, NT), 0.8)
     T = np.full((R, NX, NT), 300.0)
     for k in range(NT):
         a[:, : 2 + k, k] = 0.97
+        a[:, 2 + k, k] = 0.86  # partly compacted front cell: the mean front lies 0.77 dx past cell 1 + k
         T[:, 2 + k, k] = 300.0 + 10.0 * np.arange(R)
     rate = 1e-3 * T
     # residence accumulators: realization r spends r * 1e-7 s above the first threshold in each of cells 0..9
