@@ -126,28 +126,17 @@ def _residence_block(values, name, T_ig):
 
 
 def _mean_interval(per_realization, name, units, long_name):
+    """Mean over realizations with a percentile-bootstrap 95 % interval; a second axis is T_ig."""
     v = np.asarray(per_realization, float)
-    lo, hi = stats.bootstrap_mean_interval(v)
+    cols = v[:, None] if v.ndim == 1 else v
+    est = np.array([c.mean() if c.size else np.nan for c in cols.T])
+    lo, hi = np.array([stats.bootstrap_mean_interval(c) for c in cols.T]).T
+    dims = () if v.ndim == 1 else ("T_ig",)
+    shape = (lambda a: a[0]) if v.ndim == 1 else (lambda a: a)
     return {
-        name: ((), float(np.mean(v)) if v.size else np.nan, {"units": units, "long_name": long_name}),
-        f"{name}_lo": ((), lo, {"units": units, "long_name": "bootstrap 95 % interval over realizations, lower"}),
-        f"{name}_hi": ((), hi, {"units": units, "long_name": "bootstrap 95 % interval over realizations, upper"}),
-    }
-
-
-def _mean_interval_T(per_realization, name, long_name):
-    """Mean over realizations with a bootstrap interval, per threshold (last axis)."""
-    v = np.asarray(per_realization, float)
-    means, los, his = [], [], []
-    for j in range(v.shape[1]):
-        lo, hi = stats.bootstrap_mean_interval(v[:, j])
-        means.append(v[:, j].mean() if v.shape[0] else np.nan)
-        los.append(lo)
-        his.append(hi)
-    return {
-        name: (("T_ig",), np.array(means), {"units": "1", "long_name": long_name}),
-        f"{name}_lo": (("T_ig",), np.array(los), {"units": "1", "long_name": "bootstrap 95 % interval over realizations, lower"}),
-        f"{name}_hi": (("T_ig",), np.array(his), {"units": "1", "long_name": "bootstrap 95 % interval over realizations, upper"}),
+        name: (dims, shape(est), {"units": units, "long_name": long_name}),
+        f"{name}_lo": (dims, shape(lo), {"units": units, "long_name": "bootstrap 95 % interval over realizations, lower"}),
+        f"{name}_hi": (dims, shape(hi), {"units": units, "long_name": "bootstrap 95 % interval over realizations, upper"}),
     }
 
 
@@ -227,10 +216,10 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     t_end = cfg.time.t_end
     ta_v = ta.values[:, DROP_CELLS:, :]  # (realization, x, T_ig)
     la_v = la.values[:, DROP_CELLS:, :]
-    data.update(_mean_interval_T(ta_v.sum(axis=1) / ((nx - DROP_CELLS) * t_end), "pooled_exceedance",
-                                 "pooled space-time fraction of time with T_ps > T_ig (time-weighted, every step)"))
-    data.update(_mean_interval_T((ta_v > 0).mean(axis=1), "fraction_any_above",
-                                 "fraction of (cell, realization) pairs with any time above T_ig"))
+    data.update(_mean_interval(ta_v.sum(axis=1) / ((nx - DROP_CELLS) * t_end), "pooled_exceedance", "1",
+                               "pooled space-time fraction of time with T_ps > T_ig (time-weighted, every step)"))
+    data.update(_mean_interval((ta_v > 0).mean(axis=1), "fraction_any_above", "1",
+                               "fraction of (cell, realization) pairs with any time above T_ig"))
     data.update(_residence_block(ta_v, "time_above", T_ig))
     data.update(_residence_block(la_v, "longest_above", T_ig))
     data.update(_mean_interval(T_st.values, "mean_T_ps_spacetime", "K", "space-time mean of <T_ps>_s"))
