@@ -16,12 +16,15 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import sys
 import time
 
+import numba
 import numpy as np
 
+from solver import flags
 from solver import state as S
 from solver.initial import conserved_state
 from solver.integrate import integrate
@@ -97,9 +100,10 @@ def _time_variant(prm, U0, times, threads, repeats):
 
 
 def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, file=None):
-    """Time the three model variants on the paper problem; print one JSON object and return it as a dict."""
-    import numba
+    """Time the three model variants on the paper problem; print one JSON object and return it as a dict.
 
+    ``steps`` in the output is the mean number of steps per realization (each takes its own CFL step).
+    """
     threads = [int(t) for t in threads]
     file = sys.stdout if file is None else file
     result = {"cells": int(cells), "realizations": int(realizations), "steps": None,
@@ -114,8 +118,9 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
         # warm: compile (or load from the cache) the serial and the parallel entry points
         t0 = time.perf_counter()
         for n in sorted(set(threads)):
+            # block=1 so that two realizations already take the threaded entry point when n > 1
             integrate(U0[:, :, : min(2, realizations)].copy(), np.array([0.0, 3 * t_end / steps]), prm, FIELDS,
-                      np.asarray(PAPER["T_ig"]), threads=n)
+                      np.asarray(PAPER["T_ig"]), threads=n, block=1)
         compile_s += time.perf_counter() - t0
         per_step, per_rhs = {}, {}
         for n in threads:
@@ -130,6 +135,8 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
     result["cpu"] = _cpu_model()
     result["cores"] = _cores()
     result["numba"] = numba.__version__
+    result["lanes"] = S.LANES
+    result["avx512"] = bool(flags.PREFER_512)
     result["numpy"] = np.__version__
     try:
         result["threading_layer"] = numba.threading_layer()
@@ -141,12 +148,8 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
 
 def _cores():
     try:
-        import os
-
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        import os
-
         return os.cpu_count()
 
 
@@ -163,7 +166,6 @@ def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3) -> None:
     field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
     T_ig = np.asarray(cfg.analysis.T_ig, float)
     times = np.array([0.0, steps * prm.cfl * prm.dx / C_EST])
-    import numba
-
     for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
-        integrate(U.copy(), times, prm, field_ids, T_ig, threads=threads)
+        # block=1: the realizations form several work items, so threads > 1 compiles the threaded entry point
+        integrate(U.copy(), times, prm, field_ids, T_ig, threads=threads, block=1)

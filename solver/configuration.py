@@ -2,56 +2,77 @@
 
 g(a) = (1-a)^m ln(1-a),  G(a) = g(a) - g(a0) - g'(a0)(a - a0) for a > a0 (else 0),
 B(a) = (A/n) G^n,  B'(a) = A G^(n-1) [g'(a) - g'(a0)],  beta_s = a rho_s B'(a).
-"""
-import math
 
+g(a0) and g'(a0) depend only on the parameters: the lane kernels take them precomputed
+(``configuration_constants``, once per kernel call).  With s = 1 - a and l = ln s, one logarithm and one
+exponential give both g = s s^(m-1) l and g' = -s^(m-1) (m l + 1); the powers use the vectorisable
+kernels of vmath.py.
+"""
 from numba import njit
 
-from .flags import FASTMATH
+from .flags import INLINE
+from .vmath import exp, log
 
 # 1 - a is clipped here before the logarithm (physics.md 3); B stays bounded as a -> 1
 ONE_MINUS_A_MIN = 1e-12
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _g(a, m):
+@njit(**INLINE)
+def _g_dg(a, m):
+    """(g(a), g'(a)) with g = (1-a)^m ln(1-a)."""
     s = max(1.0 - a, ONE_MINUS_A_MIN)
-    return math.pow(s, m) * math.log(s)
+    ls = log(s)
+    sm1 = exp((m - 1.0) * ls)  # s^(m-1)
+    return s * sm1 * ls, -sm1 * (m * ls + 1.0)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _dg(a, m):
-    s = max(1.0 - a, ONE_MINUS_A_MIN)
-    return -math.pow(s, m - 1.0) * (m * math.log(s) + 1.0)
+@njit(**INLINE)
+def configuration_constants(m, a0):
+    """(g(a0), g'(a0)), the constant terms of G (physics.md 3)."""
+    return _g_dg(a0, m)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _G(a, A, m, a0):
-    if a <= a0 or A == 0.0:
-        return 0.0
-    G = _g(a, m) - _g(a0, m) - _dg(a0, m) * (a - a0)
-    return max(G, 0.0)  # G >= 0 by convexity of g; max() only absorbs round-off at a ~ a0
+@njit(**INLINE)
+def _G_dg(a, A, m, a0, g0, dg0):
+    g, dg = _g_dg(a, m)
+    G = g - g0 - dg0 * (a - a0)
+    G = max(G, 0.0)  # G >= 0 by convexity of g; max() only absorbs round-off at a ~ a0
+    G = G if (a > a0 and A != 0.0) else 0.0
+    return G, dg
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def configuration_energy(a, A, m, n, a0):
     """B_s(alpha_s) in J/kg (physics.md 3)."""
-    G = _G(a, A, m, a0)
-    if G <= 0.0:
-        return 0.0
-    return (A / n) * math.pow(G, n)
+    g0, dg0 = configuration_constants(m, a0)
+    G, _ = _G_dg(a, A, m, a0, g0, dg0)
+    B = (A / n) * exp(n * log(G))
+    return B if G > 0.0 else 0.0
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
+def configuration_slope_c(a, A, m, n, a0, g0, dg0):
+    """dB_s/dalpha_s in J/kg with precomputed (g(a0), g'(a0)); branch-free (physics.md 3)."""
+    G, dg = _G_dg(a, A, m, a0, g0, dg0)
+    Bp = A * exp((n - 1.0) * log(G)) * (dg - dg0)
+    return Bp if G > 0.0 else 0.0
+
+
+@njit(**INLINE)
 def configuration_energy_slope(a, A, m, n, a0):
     """dB_s/dalpha_s in J/kg (physics.md 3)."""
-    G = _G(a, A, m, a0)
-    if G <= 0.0:
-        return 0.0
-    return A * math.pow(G, n - 1.0) * (_dg(a, m) - _dg(a0, m))
+    g0, dg0 = configuration_constants(m, a0)
+    return configuration_slope_c(a, A, m, n, a0, g0, dg0)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
+def configuration_pressure_c(a, rho_s, A, m, n, a0, g0, dg0):
+    """beta_s = alpha_s rho_s dB_s/dalpha_s in Pa with precomputed (g(a0), g'(a0)) (physics.md 1.2, 3)."""
+    return a * rho_s * configuration_slope_c(a, A, m, n, a0, g0, dg0)
+
+
+@njit(**INLINE)
 def configuration_pressure(a, rho_s, A, m, n, a0):
     """beta_s = alpha_s rho_s dB_s/dalpha_s in Pa (physics.md 1.2, 3)."""
-    return a * rho_s * configuration_energy_slope(a, A, m, n, a0)
+    g0, dg0 = configuration_constants(m, a0)
+    return configuration_pressure_c(a, rho_s, A, m, n, a0, g0, dg0)

@@ -1,39 +1,39 @@
 """Stiffened-gas equations of state with the Le Metayer-Massoni-Saurel thermal closure (physics.md 2).
 
-All functions are scalar Numba kernels of one phase (gamma, p_inf, cv); q = 0.
+All functions are scalar Numba kernels of one phase (gamma, p_inf, cv); q = 0.  They are inlined into
+the lane loops of scheme.py and integrate.py, so they are branch-free (selects) and call-free.
 """
-import math
-
 from numba import njit
 
-from .flags import FASTMATH
+from .flags import INLINE
+from .vmath import pow_pos
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def pressure(rho, e, gamma, p_inf):
     """p(rho, e) = (gamma - 1) rho e - gamma p_inf (physics.md 2)."""
     return (gamma - 1.0) * rho * e - gamma * p_inf
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def volumetric_energy(p, gamma, p_inf):
     """rho e(p) = (p + gamma p_inf)/(gamma - 1), internal energy per unit phase volume."""
     return (p + gamma * p_inf) / (gamma - 1.0)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def temperature(rho, p, gamma, p_inf, cv):
     """T(rho, p) = (p + p_inf)/((gamma - 1) rho cv) (Le Metayer closure; NOT e/cv, physics.md 2)."""
     return (p + p_inf) / ((gamma - 1.0) * rho * cv)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def sound_speed_sq(rho, p, gamma, p_inf):
     """c^2 = gamma (p + p_inf)/rho."""
     return gamma * (p + p_inf) / rho
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def hugoniot_volume_ratio(p, p0, gamma, p_inf):
     """v_H(p)/v_0 on the stiffened-gas Hugoniot from (p0, v0), closed form (physics.md 2).
 
@@ -44,27 +44,31 @@ def hugoniot_volume_ratio(p, p0, gamma, p_inf):
     return ((gamma + 1.0) * b + (gamma - 1.0) * a) / ((gamma + 1.0) * a + (gamma - 1.0) * b)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def hugoniot_temperature(p, p0, rho0, gamma, p_inf, cv):
     """Temperature on the phase Hugoniot from (p0, rho0) to p: T = (p + pi) v_H(p)/((g - 1) cv) (physics.md 5.3)."""
-    v = hugoniot_volume_ratio(p, p0, gamma, p_inf) / rho0
-    return (p + p_inf) * v / ((gamma - 1.0) * cv)
+    v = hugoniot_volume_ratio(p, p0, gamma, p_inf) * (1.0 / rho0)  # invariant reciprocals: hoisted
+    return (p + p_inf) * v * (1.0 / ((gamma - 1.0) * cv))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def isentrope_pressure(p, ratio, gamma, p_inf):
-    """Phase pressure after a density change rho*/rho = ratio along the isentrope: (p+pi) ratio^g - pi."""
-    return (p + p_inf) * math.pow(ratio, gamma) - p_inf
+    """Phase pressure after a density change rho*/rho = ratio along the isentrope: (p+pi) ratio^g - pi.
+
+    ratio^g is evaluated as exp(g ln ratio) by the vectorisable vmath kernels (within ~1 ulp here, where
+    ratio is close to 1), not by the C library's pow.
+    """
+    return (p + p_inf) * pow_pos(ratio, gamma) - p_inf
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def hugoniot_pressure(p, ratio, gamma, p_inf):
     """Phase pressure after rho*/rho = ratio along the Hugoniot (rational; valid for ratio < (g+1)/(g-1)).
 
     p* = (p+pi) [(g+1) ratio - (g-1)] / [(g+1) - (g-1) ratio] - pi.  Falls back to the isentrope where the
-    Hugoniot is undefined (physics.md 4.2).
+    Hugoniot is undefined (physics.md 4.2).  Both branches are evaluated and one is selected, which keeps
+    the lane loops branch-free.
     """
     den = (gamma + 1.0) - (gamma - 1.0) * ratio
-    if den <= 0.05 * (gamma + 1.0):
-        return isentrope_pressure(p, ratio, gamma, p_inf)
-    return (p + p_inf) * ((gamma + 1.0) * ratio - (gamma - 1.0)) / den - p_inf
+    hug = (p + p_inf) * ((gamma + 1.0) * ratio - (gamma - 1.0)) / den - p_inf
+    return isentrope_pressure(p, ratio, gamma, p_inf) if den <= 0.05 * (gamma + 1.0) else hug

@@ -1,6 +1,78 @@
 """Numba compilation flags shared by every kernel.
 
-Full ``fastmath`` would assume no NaNs and break the admissibility guards; only contraction (FMA),
-reciprocal approximation of divisions and reassociation are allowed (design.md 7).
+No fast-math flags at all (FASTMATH is empty), on purpose.  The lane loops are vectorised, and LLVM then
+runs some lanes of a batch in vector code and others in the scalar remainder of the same loop.  With
+'contract' (FMA fusion) or 'arcp' (reciprocal divisions) LLVM fuses and rewrites differently in the two,
+so a realization's bits would depend on its position in the batch (measured: they did).  Plain IEEE
+arithmetic is the same in every lane.  What those flags bought is written out instead: fused
+multiply-adds where they pay (``vmath.fma`` in the elementary functions) and loop-invariant reciprocals
+(1/(gamma-1), ...) that LLVM hoists out of the lane loops.  'reassoc' (design.md 7) would have the same
+problem and is not needed: no sum runs across lanes.
+
+``error_model="numpy"``: a float division by zero gives inf/NaN (caught by the admissibility guards)
+instead of raising, which removes a branch per division and lets the lane loops vectorise.
+
+``forceinline`` (INLINE) marks the small per-lane kernels so that the lane loops calling them stay
+call-free.
+
+``_nrt=False``: the kernels never allocate, so they are compiled without Numba's reference counting.
+Otherwise every array taken out of a tuple of arrays inside a lane loop costs an atomic
+increment/decrement call, which both costs time and stops vectorisation.
+
+``noalias``: the kernels that run the lane loops (KERNEL) declare their array arguments free of aliasing
+(every array argument is a separate allocation; an array passed twice is only read).  Without it LLVM
+must prove at run time that, e.g., the ~30 rows written by a cell update overlap none of the rows it
+reads, gives up above 128 such checks, and leaves the loop scalar.  Numba has the flag (``Flags.noalias``,
+used by its parallel back end) but does not list it among the ``@njit`` options; ``_expose_noalias``
+adds the mapping.  If a Numba version lacks it, the kernels compile without it: same results, slower.
 """
-FASTMATH = {"contract", "arcp"}
+FASTMATH = set()
+
+
+def _prefer_512_bit_vectors():
+    """Let LLVM use 512-bit vectors on AVX-512 machines (about 15 % faster lane loops, bit-identical).
+
+    LLVM's tuning for recent Intel cores prefers 256-bit vectors ("prefer-256-bit") even where AVX-512
+    exists.  The lane loops are throughput-bound floating-point code, which runs faster at full width; the
+    results are the same bits, because every lane executes the same IEEE operations either way (checked on
+    the paper problem).  Applied only when the user has not chosen NUMBA_CPU_NAME/NUMBA_CPU_FEATURES, and
+    only if Numba has not yet built its code generator (it reads these settings once).
+    """
+    try:
+        from numba.core import config
+        from numba.core.codegen import get_host_cpu_features
+
+        if config.CPU_FEATURES is not None or config.CPU_NAME is not None:
+            return False
+        features = get_host_cpu_features()
+        if "+avx512f" not in features.split(","):
+            return False
+        config.CPU_FEATURES = features + ",-prefer-256-bit"
+        return True
+    except (ImportError, AttributeError):
+        return False
+
+
+PREFER_512 = _prefer_512_bit_vectors()
+
+
+def _expose_noalias():
+    try:
+        from numba.core import compiler, cpu, options
+
+        if "noalias" not in compiler.Flags.options:
+            return False
+        if not isinstance(getattr(cpu.CPUTargetOptions, "noalias", None), options.TargetOptions.Mapping):
+            cpu.CPUTargetOptions.noalias = options.TargetOptions.Mapping("noalias")
+        return True
+    except (ImportError, AttributeError):
+        return False
+
+
+NOALIAS = _expose_noalias()
+KERNEL = dict(cache=True, fastmath=FASTMATH, error_model="numpy", _nrt=False)
+if NOALIAS:
+    KERNEL["noalias"] = True
+INLINE = dict(KERNEL, forceinline=True)
+# the functions that allocate (integrate_block, the buffer constructors) need the Numba run time
+ALLOCATING = dict(cache=True, fastmath=FASTMATH, error_model="numpy")

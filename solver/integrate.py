@@ -1,181 +1,272 @@
 """Time integration of a batch of realizations: CFL steps landing on output times, SSP-RK2 or Euler,
 the hot-spot model and the exact per-step accumulators.  Arrays in, arrays out, no I/O.
-"""
-import math
 
+The batch is advanced in blocks of ``state.LANES`` realizations (SIMD lanes, see scheme.py), each block
+from the first output time to the last with all its work arrays in cache.  Realizations never interact:
+each has its own time step, its own status, its own accumulators, and its bits do not depend on the
+batch it is in (block width, lane position, thread count).
+"""
 import numpy as np
 from numba import njit, prange
 
-from .configuration import configuration_pressure
+from .configuration import configuration_constants, configuration_pressure_c
 from .eos import hugoniot_temperature, temperature
-from .flags import FASTMATH
-from .hotspot import (arrhenius_rate, compaction_coefficient, compaction_speed, pore_radius,
-                      pore_surface_temperature, shell_radius)
-from .scheme import axpy_stage, fill_ghosts, relax_and_primitives, rhs
-from .state import (ARG, ARS, ENE, F_ALPHA_S, F_E_HS, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT,
-                    MOM, NG, NPRIM, NVAR, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
+from .flags import ALLOCATING, KERNEL
+from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, THIRD, arrhenius_rate, newton_step, pore_geometry,
+                      radius_rate_factor, surface_setup)
+from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
+from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
+                    NVAR, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
 
-# conservative components whose totals and boundary fluxes are tracked (physics.md 9.8)
-TRACKED = (ARS, ARG, MOM, ENE)
+__all__ = ["TRACKED", "integrate", "integrate_block"]
+
+# rows of the per-lane scratch of hotspot_step
+HS_TC, HS_Y, HS_TPS, HS_R, HS_RE, HS_RDOT, HS_AH, HS_L, HS_C, HS_ACTIVE, HS_NEWTON, HS_V3 = range(12)
+HS_ROWS = 12
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**ALLOCATING)
+def hotspot_buffers(nl):
+    """Per-lane scratch of hotspot_step: HS_ROWS separate (nl,) arrays (rows HS_*)."""
+    return (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+            np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+
+
+@njit(**KERNEL)
 def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, longest_above, T_ps_max,
-                 E_hs_max, prm):
+                 E_hs_max, hs, prm):
     """Pore-surface temperature, rate and exact residence-time accumulators after one full step.
 
     T_c on the solid Hugoniot (physics.md 5.3); Rdot from the stage-averaged face divergence (5.2);
-    T_ps by the bracket-safe Newton of 5.6; rate by 6.1.  time_above += dt where T_ps > T_ig and the
-    longest contiguous interval is tracked per (threshold, cell, realization).
+    T_ps by the bracket-safe Newton of 5.6 (``hotspot.pore_surface_temperature``, run here lane by lane
+    with the same arithmetic: a lane stops iterating when its own step is below tolerance); rate by 6.1.
+    time_above += dt where T_ps > T_ig and the longest contiguous interval is tracked per
+    (threshold, cell, realization).  Only lanes with ``mask`` True change.  ``hs`` (HS_ROWS arrays of lanes) is
+    scratch.  The radii, Rdot, beta_s and Newton passes run only for cells where some lane needs them
+    (E_hs > 0, compaction): skipping a pass changes no lane's value.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
-    nx = W.shape[1] - 2 * NG
-    nr = W.shape[2]
+    nx = W[W_A].shape[0] - 2 * NG
+    nl = W[W_A].shape[1]
     nt = T_ig.shape[0]
     inv_lam_n = 1.0 / (prm.conductivity * prm.n_prof)
+    n_prof = prm.n_prof
+    hot = prm.hotspot == 1
+    g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
+    T_c = hs[HS_TC]
+    Y = hs[HS_Y]
+    Tps = hs[HS_TPS]
+    R = hs[HS_R]
+    Re = hs[HS_RE]
+    Rdot = hs[HS_RDOT]
+    A_h = hs[HS_AH]
+    L = hs[HS_L]
+    c3 = hs[HS_C]
+    act = hs[HS_ACTIVE]
+    V3 = hs[HS_V3]
+    inv_cv1 = 1.0 / prm.cv1
+    use_newton = hs[HS_NEWTON]
     for j in range(nx):
         c = j + NG
-        for r in range(nr):
-            if not mask[r]:
-                continue
-            a = W[W_A, c, r]
-            rs = W[W_RS, c, r]
-            rg = W[W_RG, c, r]
-            p = W[W_P, c, r]
+        n_hot = 0
+        for r in range(nl):
+            a = W[W_A][c, r]
+            rs = W[W_RS][c, r]
+            rg = W[W_RG][c, r]
             rho = a * rs + (1.0 - a) * rg
-            T_c = hugoniot_temperature(p, prm.p_ref, prm.rho_s_ref, g1, pi1, prm.cv1)
-            Tps = T_c
-            if prm.hotspot == 1:
-                e_hs = W[W_EHS, c, r]
-                if e_hs > E_hs_max[r]:
-                    E_hs_max[r] = e_hs
-                if e_hs > 0.0:
-                    n_pores = rho * W[W_NG, c, r]
-                    ag = 1.0 - a
-                    R = pore_radius(ag, n_pores)
-                    Rdot = 0.0
-                    if div[j, r] < 0.0:
-                        K = compaction_coefficient(a, rs, rg, p, g1, pi1, g2, pi2)
-                        Rdot = compaction_speed(R, div[j, r], K, ag)
-                    A_h = 0.0
-                    if Rdot > 0.0:
-                        A_h = configuration_pressure(a, rs, prm.A_B, prm.m_B, prm.n_B, prm.a0_B) * Rdot * inv_lam_n
-                    Tps, _ = pore_surface_temperature(T_c, e_hs / prm.cv1, A_h, R, shell_radius(n_pores),
-                                                      prm.n_prof)
-            if prm.prefactor == 0:
-                Y = (1.0 - a) * rg / rho
+            tc = hugoniot_temperature(W[W_P][c, r], prm.p_ref, prm.rho_s_ref, g1, pi1, prm.cv1)
+            T_c[r] = tc
+            Tps[r] = tc
+            Y[r] = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
+            e_hs = W[W_EHS][c, r]
+            if hot:
+                E_hs_max[r] = e_hs if (mask[r] and e_hs > E_hs_max[r]) else E_hs_max[r]
+                n_hot += 1 if e_hs > 0.0 else 0
+        if n_hot > 0:
+            n_rdot = 0
+            for r in range(nl):
+                a = W[W_A][c, r]
+                ag = 1.0 - a
+                n_pores = (a * W[W_RS][c, r] + ag * W[W_RG][c, r]) * W[W_NG][c, r]
+                R[r], Re[r], V3[r] = pore_geometry(ag, n_pores)
+                # Rdot = -R (d_x u/3)(1 - K/alpha_g), positive exactly under compaction (physics.md 5.2)
+                d = div[j, r]
+                rd = -R[r] * d * THIRD * radius_rate_factor(a, W[W_P][c, r], g1, pi1, g2, pi2)
+                rd = rd if d < 0.0 else 0.0
+                Rdot[r] = rd
+                n_rdot += 1 if rd > 0.0 else 0
+            if n_rdot > 0:
+                for r in range(nl):
+                    beta = configuration_pressure_c(W[W_A][c, r], W[W_RS][c, r], prm.A_B, prm.m_B, prm.n_B,
+                                                    prm.a0_B, g0, dg0)
+                    A_h[r] = beta * Rdot[r] * inv_lam_n if Rdot[r] > 0.0 else 0.0
             else:
-                Y = a * rs / rho
-            T_ps[j, r] = Tps
-            rate[j, r] = arrhenius_rate(Tps, Y, prm.Z, prm.T_act)
-            if Tps > T_ps_max[j, r]:
-                T_ps_max[j, r] = Tps
-            for k in range(nt):
-                if Tps > T_ig[k]:
-                    time_above[k, j, r] += dt[r]
-                    run_above[k, j, r] += dt[r]
-                    if run_above[k, j, r] > longest_above[k, j, r]:
-                        longest_above[k, j, r] = run_above[k, j, r]
-                else:
-                    run_above[k, j, r] = 0.0
+                for r in range(nl):
+                    A_h[r] = 0.0
+            n_newton = 0
+            for r in range(nl):
+                e_hs = W[W_EHS][c, r]
+                L0, cc, newton, dT_filled = surface_setup(e_hs * inv_cv1, A_h[r], R[r], Re[r], V3[r], n_prof)
+                L[r] = L0
+                c3[r] = cc
+                newton = newton and e_hs > 0.0
+                act[r] = 1.0 if newton else 0.0
+                use_newton[r] = act[r]
+                n_newton += 1 if newton else 0
+                # filled shell: the layer spans the whole shell (physics.md 5.6)
+                Tps[r] = T_c[r] + dT_filled if (e_hs > 0.0 and not newton) else Tps[r]
+            if n_newton > 0:
+                for _ in range(NEWTON_MAX_ITER):
+                    n_active = 0
+                    for r in range(nl):
+                        Ln, step = newton_step(L[r], c3[r], W[W_EHS][c, r] * inv_cv1, R[r], n_prof)
+                        on = act[r] > 0.0
+                        L[r] = Ln if on else L[r]
+                        on = on and not (step < NEWTON_RTOL * R[r])
+                        act[r] = 1.0 if on else 0.0
+                        n_active += 1 if on else 0
+                    if n_active == 0:
+                        break
+                for r in range(nl):
+                    Tps[r] = T_c[r] + A_h[r] * L[r] if use_newton[r] > 0.0 else Tps[r]
+        for r in range(nl):
+            m = mask[r]
+            t = Tps[r]
+            T_ps[j, r] = t if m else T_ps[j, r]
+            rate[j, r] = arrhenius_rate(t, Y[r], prm.Z, prm.T_act) if m else rate[j, r]
+            T_ps_max[j, r] = t if (m and t > T_ps_max[j, r]) else T_ps_max[j, r]
+        for k in range(nt):
+            thr = T_ig[k]
+            for r in range(nl):
+                m = mask[r]
+                above = Tps[r] > thr
+                ta = time_above[k, j, r]
+                ra = run_above[k, j, r]
+                la = longest_above[k, j, r]
+                ra_up = ra + dt[r]
+                time_above[k, j, r] = ta + dt[r] if (m and above) else ta
+                run_above[k, j, r] = (ra_up if above else 0.0) if m else ra
+                longest_above[k, j, r] = ra_up if (m and above and ra_up > la) else la
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def record_frame(frames, kf, field_ids, W, T_ps, rate, status, prm):
-    """Copy the requested fields (codes of state.py) of realizations still ok into frame ``kf``."""
-    nx = W.shape[1] - 2 * NG
-    nr = W.shape[2]
+@njit(**KERNEL)
+def record_frame(frames, kf, field_ids, W, T_ps, rate, status, prm, r_out, n):
+    """Copy the requested fields (codes of state.py) of lanes 0..n-1 still ok into frame ``kf``,
+    realizations r_out..r_out+n-1 of ``frames``."""
+    nx = W[W_A].shape[0] - 2 * NG
     for q in range(field_ids.shape[0]):
         fid = field_ids[q]
         for j in range(nx):
             c = j + NG
-            for r in range(nr):
+            for r in range(n):
                 if status[r] != 0:
                     continue
-                a = W[W_A, c, r]
-                rs = W[W_RS, c, r]
+                a = W[W_A][c, r]
+                rs = W[W_RS][c, r]
                 if fid == F_ALPHA_S:
                     v = a
                 elif fid == F_RHO:
-                    v = a * rs + (1.0 - a) * W[W_RG, c, r]
+                    v = a * rs + (1.0 - a) * W[W_RG][c, r]
                 elif fid == F_U:
-                    v = W[W_U, c, r]
+                    v = W[W_U][c, r]
                 elif fid == F_P:
-                    v = W[W_P, c, r]
+                    v = W[W_P][c, r]
                 elif fid == F_T_S:
-                    v = temperature(rs, W[W_P, c, r], prm.g1, prm.pi1, prm.cv1)
+                    v = temperature(rs, W[W_P][c, r], prm.g1, prm.pi1, prm.cv1)
                 elif fid == F_T_PS:
                     v = T_ps[j, r]
                 elif fid == F_RATE:
                     v = rate[j, r]
                 else:  # F_E_HS
-                    v = W[W_EHS, c, r]
-                frames[q, kf, j, r] = v
+                    v = W[W_EHS][c, r]
+                frames[q, kf, j, r_out + r] = v
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _totals(U, out, nr_off, dx):
-    nx = U.shape[1] - 2 * NG
+@njit(**KERNEL)
+def _totals(U, out, dx):
+    """out[q, lane] = sum_i U[TRACKED[q], i, lane] dx over the interior cells."""
+    nx = U[A_S].shape[0] - 2 * NG
     for q in range(len(TRACKED)):
-        k = TRACKED[q]
-        for r in range(U.shape[2]):
+        u = U[TRACKED[q]]
+        for r in range(u.shape[1]):
             s = 0.0
             for i in range(NG, NG + nx):
-                s += U[k, i, r]
-            out[q, nr_off + r] = s * dx
+                s += u[i, r]
+            out[q, r] = s * dx
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
-                    frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
-                    steps, skips, totals0, totals1, boundary_flux):
-    """Advance realizations r0..r1-1 of ``U_all`` (NVAR, nx + 2 NG, R) from times[0] to times[-1].
+@njit(**ALLOCATING)
+def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
+                   frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
+                   steps, skips, totals0, totals1, boundary_flux):
+    """Advance the lane block of realizations b0..b0+n-1 (one SIMD lane each) through every output time.
 
-    Each realization takes its own CFL step dt = cfl dx / max(|u| + c_f) (physics.md 4.4), cut so that
-    it lands exactly on every output time, and is stopped (status != 0, cell and time recorded) the
-    moment its state leaves the admissible set.  Outputs are written into the slices r0..r1-1 of the
-    output arrays; frames of a failed realization keep their initial fill (NaN) from the failure on.
+    All work arrays are allocated here, once, outside the time loop.
     """
-    U = U_all[:, :, r0:r1].copy()
-    nr = r1 - r0
-    nx = U.shape[1] - 2 * NG
+    nl = n
+    nxg = U_all.shape[1]
+    nx = nxg - 2 * NG
+    nt = T_ig.shape[0]
+    nq = len(TRACKED)
     dx = prm.dx
-    W = np.zeros((NPRIM, U.shape[1], nr))
-    U0 = np.empty_like(U)
-    dUdt = np.zeros_like(U)
-    F = np.zeros((NVAR, nx + 1, nr))
-    ustar = np.zeros((nx + 1, nr))
-    div0 = np.zeros((nx, nr))
-    div1 = np.zeros((nx, nr))
-    T_ps = np.zeros((nx, nr))
-    rate = np.zeros((nx, nr))
-    run_above = np.zeros((T_ig.shape[0], nx, nr))
-    smax = np.zeros(nr)
-    dt = np.zeros(nr)
-    t = np.full(nr, times[0])
-    land = np.zeros(nr, dtype=np.bool_)
-    mask = np.ones(nr, dtype=np.bool_)
-    st = np.zeros(nr, dtype=np.int32)
-    fc = np.full(nr, -1, dtype=np.int64)
-    ft = np.full(nr, np.nan)
-    sk = np.zeros(nr, dtype=np.int64)
-    ns = np.zeros(nr, dtype=np.int64)
-    ta = np.zeros((T_ig.shape[0], nx, nr))
-    la = np.zeros((T_ig.shape[0], nx, nr))
-    tmax = np.zeros((nx, nr))
-    emax = np.zeros(nr)
-    bflux = np.zeros((len(TRACKED), 2, nr))
+    second = prm.order == 2
+    # conserved states: Ua is the state at the start of a step, Ub after stage 1, Uc after stage 2
+    Ua = conserved_buffers(nxg, nl)
+    Ub = conserved_buffers(nxg, nl)
+    Uc = conserved_buffers(nxg, nl)
+    Wa = primitive_buffers(nxg, nl)
+    Wb = primitive_buffers(nxg, nl)
+    F, S, WL, WR = face_buffers(nl)
+    heat = np.zeros(nl)
+    dvs = np.zeros(nl)
+    fcode = np.zeros(nl, dtype=np.int64)
+    fcell = np.zeros(nl, dtype=np.int64)
+    smx = np.zeros(nl)
+    hs = hotspot_buffers(nl)
+    div_a = np.zeros((nx, nl))
+    div_b = np.zeros((nx, nl))
+    T_ps = np.zeros((nx, nl))
+    rate = np.zeros((nx, nl))
+    run_above = np.zeros((nt, nx, nl))
+    ta = np.zeros((nt, nx, nl))
+    la = np.zeros((nt, nx, nl))
+    tmax = np.zeros((nx, nl))
+    emax = np.zeros(nl)
+    smax = np.zeros(nl)
+    dt = np.zeros(nl)
+    t = np.zeros(nl)
+    land = np.zeros(nl, dtype=np.bool_)
+    mask = np.ones(nl, dtype=np.bool_)
+    st = np.zeros(nl, dtype=np.int32)
+    fc = np.zeros(nl, dtype=np.int64)
+    ft = np.zeros(nl)
+    sk = np.zeros(nl, dtype=np.int64)
+    ns = np.zeros(nl, dtype=np.int64)
+    bflux = np.zeros((nq, 2, nl))
+    tot = np.zeros((nq, nl))
 
-    _totals(U, totals0, r0, dx)
-    relax_and_primitives(U, W, smax, mask, st, fc, ft, t, sk, prm)
-    fill_ghosts(W, mask, prm)
-    hotspot_step(W, div0, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, prm)  # dt = 0: no time
-    record_frame(frames, 0, field_ids, W, T_ps, rate, st, prm)
+    for k in range(NVAR):
+        uk = Ua[k]
+        for i in range(nxg):
+            for r in range(nl):
+                uk[i, r] = U_all[k, i, b0 + r]
+    t[:] = times[0]
+    fc[:] = -1
+    ft[:] = np.nan
+
+    _totals(Ua, tot, dx)
+    for q in range(nq):
+        for r in range(n):
+            totals0[q, b0 + r] = tot[q, r]
+    relax_all(Ua, Wa, smax, mask, st, fc, ft, t, sk, fcode, fcell, prm)
+    fill_ghosts(Wa, prm)
+    hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, prm)  # dt = 0
+    record_frame(frames, 0, field_ids, Wa, T_ps, rate, st, prm, b0, n)
     for kf in range(1, times.shape[0]):
         target = times[kf]
         while True:
             any_step = False
-            for r in range(nr):
+            for r in range(nl):
                 mask[r] = st[r] == 0 and t[r] < target
                 if mask[r]:
                     any_step = True
@@ -189,64 +280,68 @@ def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
                     dt[r] = target - t[r] if land[r] else dt_cfl
             if not any_step:
                 break
-            # stage 1 (both orders): U <- U + dt L(U)
-            for k in range(NVAR):
-                for i in range(U.shape[1]):
-                    for r in range(nr):
-                        if mask[r]:
-                            U0[k, i, r] = U[k, i, r]
-            rhs(W, dUdt, F, ustar, div0, mask, prm)
-            w_stage = 1.0 if prm.order == 1 else 0.5  # weight of this stage's boundary flux
-            for q in range(len(TRACKED)):
-                for r in range(nr):
-                    if mask[r]:
-                        bflux[q, 0, r] += w_stage * dt[r] * F[TRACKED[q], 0, r]
-                        bflux[q, 1, r] += w_stage * dt[r] * F[TRACKED[q], nx, r]
-            axpy_stage(U, U0, dUdt, dt, mask, 0.0)
-            relax_and_primitives(U, W, smax, mask, st, fc, ft, t, sk, prm)
-            fill_ghosts(W, mask, prm)
-            if prm.order == 2:
-                # stage 2 (Heun): U <- U0/2 + (U1 + dt L(U1))/2
-                rhs(W, dUdt, F, ustar, div1, mask, prm)
-                for q in range(len(TRACKED)):
-                    for r in range(nr):
-                        if mask[r]:
-                            bflux[q, 0, r] += 0.5 * dt[r] * F[TRACKED[q], 0, r]
-                            bflux[q, 1, r] += 0.5 * dt[r] * F[TRACKED[q], nx, r]
-                axpy_stage(U, U0, dUdt, dt, mask, 0.5)
-                relax_and_primitives(U, W, smax, mask, st, fc, ft, t, sk, prm)
-                fill_ghosts(W, mask, prm)
-                for j in range(nx):
-                    for r in range(nr):
-                        if mask[r]:
-                            div0[j, r] = 0.5 * (div0[j, r] + div1[j, r])
-            hotspot_step(W, div0, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, prm)
-            for r in range(nr):
+            if second:
+                # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
+                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a, False,
+                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
+                stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b, True,
+                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
+                Ua, Uc = Uc, Ua
+                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, prm)
+            else:
+                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a, False,
+                      bflux, 1.0, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
+                Ua, Ub = Ub, Ua
+                Wa, Wb = Wb, Wa
+                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, prm)
+            for r in range(nl):
                 if mask[r]:
                     t[r] = target if land[r] else t[r] + dt[r]
                     ns[r] += 1
-        record_frame(frames, kf, field_ids, W, T_ps, rate, st, prm)
-    _totals(U, totals1, r0, dx)
-    for r in range(nr):
-        R = r0 + r
+        record_frame(frames, kf, field_ids, Wa, T_ps, rate, st, prm, b0, n)
+    _totals(Ua, tot, dx)
+    for r in range(n):
+        R = b0 + r
         status[R] = st[r]
         fail_cell[R] = fc[r]
         fail_time[R] = ft[r]
         steps[R] = ns[r]
         skips[R] = sk[r]
         E_hs_max[R] = emax[r]
-        for q in range(len(TRACKED)):
+        for q in range(nq):
+            totals1[q, R] = tot[q, r]
             boundary_flux[q, 0, R] = bflux[q, 0, r]
             boundary_flux[q, 1, R] = bflux[q, 1, r]
         for j in range(nx):
             T_ps_max[j, R] = tmax[j, r]
-            for k in range(T_ig.shape[0]):
+            for k in range(nt):
                 time_above[k, j, R] = ta[k, j, r]
                 longest_above[k, j, R] = la[k, j, r]
-    for k in range(U.shape[0]):
-        for i in range(U.shape[1]):
-            for r in range(nr):
-                U_all[k, i, r0 + r] = U[k, i, r]
+    for k in range(NVAR):
+        uk = Ua[k]
+        for i in range(nxg):
+            for r in range(n):
+                U_all[k, i, b0 + r] = uk[i, r]
+
+
+@njit(**ALLOCATING)
+def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
+                    frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
+                    steps, skips, totals0, totals1, boundary_flux):
+    """Advance realizations r0..r1-1 of ``U_all`` (NVAR, nx + 2 NG, R) from times[0] to times[-1].
+
+    Each realization takes its own CFL step dt = cfl dx / max(|u| + c_f) (physics.md 4.4), cut so that
+    it lands exactly on every output time, and is stopped (status != 0, cell and time recorded) the
+    moment its state leaves the admissible set.  Outputs are written into the slices r0..r1-1 of the
+    output arrays; frames of a failed realization keep their initial fill (NaN) from the failure on.
+
+    The realizations are advanced LANES at a time; the last block takes what is left (no padding: a
+    lane's bits do not depend on the block width, state.py).
+    """
+    for b0 in range(r0, r1, LANES):
+        _advance_block(U_all, b0, min(LANES, r1 - b0), times, prm, field_ids, T_ig, max_steps, frames,
+                       time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time, steps, skips,
+                       totals0, totals1, boundary_flux)
 
 
 @njit(cache=True, parallel=True)
@@ -270,7 +365,10 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
     prm : solver.params.Params.
     field_ids : int array of field codes (state.F_*) stored per frame.
     T_ig : thresholds (K) of the residence-time accumulators.
-    threads : > 1 runs independent realization blocks on Numba threads (bits are unchanged).
+    threads : > 1 runs independent realization blocks on Numba threads (bits are unchanged); capped at
+        the number of threads Numba was started with.
+    block : realizations per threaded work item (default: equal items of at most LANES realizations, a
+        multiple of ``threads`` of them; handed out one at a time).
     """
     U = np.ascontiguousarray(U, dtype=np.float64)
     nr = U.shape[2]
@@ -296,14 +394,24 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
     args = (times, prm, field_ids, T_ig, max_steps, out["frames"], out["time_above"], out["longest_above"],
             out["T_ps_max"], out["E_hs_max"], out["status"], out["fail_cell"], out["fail_time"], out["steps"],
             out["energy_reset_skips"], out["totals0"], out["totals1"], out["boundary_flux"])
-    if threads <= 1:
+    import numba
+
+    threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    if block:
+        size = int(block)
+    else:
+        # equal work items of at most LANES realizations, as many as a multiple of the thread count
+        n_items = -(-nr // LANES)
+        n_items = -(-n_items // threads) * threads
+        size = max(1, -(-nr // n_items))
+    if threads <= 1 or nr <= size:
         integrate_block(U, 0, nr, *args)
     else:
-        import numba
-
         numba.set_num_threads(threads)
-        size = block or max(1, math.ceil(nr / threads))
         starts = np.array(sorted(set(list(range(0, nr, size)) + [nr])), dtype=np.int64)
-        _integrate_parallel(U, starts, *args)
+        # work items are handed out one at a time: blocks whose realizations need more steps (or fail
+        # early) do not leave a thread idle
+        with numba.parallel_chunksize(1):
+            _integrate_parallel(U, starts, *args)
     out["U"] = U
     return out

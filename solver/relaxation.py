@@ -8,10 +8,10 @@ import math
 
 from numba import njit
 
-from .flags import FASTMATH
+from .flags import INLINE
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2):
     """Equilibrium pressure of the relaxation quadratic (physics.md 4.3).
 
@@ -23,24 +23,27 @@ def relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2):
     qb = a1 * g2 * ((g1 - 1.0) * pi2 + b1) + a2 * g1 * ((g2 - 1.0) * pi1 + b2) - g1 * g2 * (pi1 + pi2)
     qc = a1 * g2 * b1 * pi2 + a2 * g1 * b2 * pi1 - g1 * g2 * pi1 * pi2
     disc = qb * qb - 4.0 * qa * qc
-    if disc < 0.0:
-        return math.nan
-    sq = math.sqrt(disc)
-    # the two algebraically equal forms avoid cancellation for either sign of qb (qa < 0)
-    if qb >= 0.0:
-        return -(qb + sq) / (2.0 * qa)
-    return 2.0 * qc / (sq - qb)
+    sq = math.sqrt(disc)  # NaN when disc < 0, caught below
+    # the two algebraically equal forms avoid cancellation for either sign of qb (qa < 0); selecting
+    # numerator and denominator keeps one division and no branch
+    pos = qb >= 0.0
+    num = -(qb + sq) if pos else 2.0 * qc
+    den = 2.0 * qa if pos else sq - qb
+    p = num / den
+    return p if disc >= 0.0 else math.nan
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def relaxed_fraction(a0, p0, p, g, pi):
     """alpha_k(p) = alpha_k0 [(g-1) p + p_k0 + g pi] / [g (p + pi)] (physics.md 4.3)."""
     return a0 * ((g - 1.0) * p + p0 + g * pi) / (g * (p + pi))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def mixture_pressure(a1, rho_e, g1, pi1, g2, pi2):
     """Pressure-equilibrium mixture closure: p = [rho e - sum a_k g_k pi_k/(g_k-1)] / sum a_k/(g_k-1)."""
     a2 = 1.0 - a1
-    num = rho_e - a1 * g1 * pi1 / (g1 - 1.0) - a2 * g2 * pi2 / (g2 - 1.0)
-    return num / (a1 / (g1 - 1.0) + a2 / (g2 - 1.0))
+    ig1 = 1.0 / (g1 - 1.0)  # loop-invariant: hoisted out of the lane loops
+    ig2 = 1.0 / (g2 - 1.0)
+    num = rho_e - a1 * g1 * pi1 * ig1 - a2 * g2 * pi2 * ig2
+    return num / (a1 * ig1 + a2 * ig2)

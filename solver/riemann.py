@@ -9,10 +9,10 @@ import math
 from numba import njit
 
 from .eos import hugoniot_pressure, isentrope_pressure
-from .flags import FASTMATH
+from .flags import INLINE
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def frozen_sound_speed(a, rs, rg, p, g1, pi1, g2, pi2):
     """c_f = sqrt(Y_s c_s^2 + Y_g c_g^2) (physics.md 1.1), the speed of the relaxation system."""
     rho = a * rs + (1.0 - a) * rg
@@ -20,20 +20,25 @@ def frozen_sound_speed(a, rs, rg, p, g1, pi1, g2, pi2):
     return math.sqrt((a * g1 * (p + pi1) + (1.0 - a) * g2 * (p + pi2)) / rho)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _star_phase_energy(a, r, p, ratio, g, pi, star_code):
-    """alpha_k rho_k* e_k* of one phase in a star region, rho_k*/rho_k = ratio (physics.md 4.2)."""
-    if star_code == 1:
+@njit(**INLINE)
+def _star_phase_energy(a, p, ratio, g, pi, hugoniot):
+    """alpha_k rho_k* e_k* of one phase in a star region, rho_k*/rho_k = ratio (physics.md 4.2).
+
+    ``hugoniot`` is a compile-time constant at every call site (the caller is specialised per star option),
+    so only one phase curve is evaluated.
+    """
+    if hugoniot:
         ps = hugoniot_pressure(p, ratio, g, pi)
     else:
         ps = isentrope_pressure(p, ratio, g, pi)
-    # rho* e* = (p* + g pi)/(g-1) per unit phase volume, times the (unchanged) volume fraction
-    return a * (ps + g * pi) / (g - 1.0)
+    # rho* e* = (p* + g pi)/(g-1) per unit phase volume, times the (unchanged) volume fraction; the
+    # loop-invariant 1/(g-1) is hoisted out of the lane loop (no division per face)
+    return a * (ps + g * pi) * (1.0 / (g - 1.0))
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1, pi1, g2, pi2, star_code,
-              s_fixed):
+@njit(**INLINE)
+def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1, pi1, g2, pi2, hugoniot,
+              fixed, s_fixed):
     """HLLC flux through one face (physics.md 4.2).
 
     Returns
@@ -45,63 +50,74 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
 
     Notes
     -----
-    ``s_fixed`` (NaN for interior faces) is the exact contact speed of a wall or piston face.  The mirror
-    ghost state gives S_M = v there in exact arithmetic; imposing it makes the wall mass and energy fluxes
+    ``fixed`` marks a wall or piston face whose exact contact speed is ``s_fixed``.  The mirror ghost
+    state gives S_M = v there in exact arithmetic; imposing it makes the wall mass and energy fluxes
     exactly zero instead of round-off.  The star fluxes of mass, momentum, energy and scalars use the
     equivalent forms U*_K S_M + (0, P*, P* S_M) for the same reason; the phase energies, which are not
     conserved, use F_K + S_K (U*_K - U_K) (physics.md 4.2).
+
+    The function is branch-free so that the face loop over realizations vectorises: the upwind side and
+    the star-region state are evaluated and selected, never branched on (the unused star state of a
+    supersonic face may be inf/NaN; it is discarded by the selects).
     """
+    ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals: multiplications instead of divisions per face
+    ig2 = 1.0 / (g2 - 1.0)
     # left state
     ars_L = aL * rsL
     arg_L = (1.0 - aL) * rgL
     rho_L = ars_L + arg_L
-    ares_L = aL * (pL + g1 * pi1) / (g1 - 1.0)
-    areg_L = (1.0 - aL) * (pL + g2 * pi2) / (g2 - 1.0)
+    ares_L = aL * (pL + g1 * pi1) * ig1
+    areg_L = (1.0 - aL) * (pL + g2 * pi2) * ig2
     rE_L = ares_L + areg_L + 0.5 * rho_L * uL * uL
-    cL = frozen_sound_speed(aL, rsL, rgL, pL, g1, pi1, g2, pi2)
     # right state
     ars_R = aR * rsR
     arg_R = (1.0 - aR) * rgR
     rho_R = ars_R + arg_R
-    ares_R = aR * (pR + g1 * pi1) / (g1 - 1.0)
-    areg_R = (1.0 - aR) * (pR + g2 * pi2) / (g2 - 1.0)
+    ares_R = aR * (pR + g1 * pi1) * ig1
+    areg_R = (1.0 - aR) * (pR + g2 * pi2) * ig2
     rE_R = ares_R + areg_R + 0.5 * rho_R * uR * uR
-    cR = frozen_sound_speed(aR, rsR, rgR, pR, g1, pi1, g2, pi2)
+    # frozen sound speeds c_f^2 = sum a_k g_k (p + pi_k)/rho (frozen_sound_speed), one division for both
+    inv_rr = 1.0 / (rho_L * rho_R)
+    cL = math.sqrt((aL * g1 * (pL + pi1) + (1.0 - aL) * g2 * (pL + pi2)) * (rho_R * inv_rr))
+    cR = math.sqrt((aR * g1 * (pR + pi1) + (1.0 - aR) * g2 * (pR + pi2)) * (rho_L * inv_rr))
 
     sL = min(uL - cL, uR - cR)
     sR = max(uL + cL, uR + cR)
-    if s_fixed == s_fixed:
-        sM = s_fixed
-    else:
-        sM = (pR - pL + rho_L * uL * (sL - uL) - rho_R * uR * (sR - uR)) / (rho_L * (sL - uL) - rho_R * (sR - uR))
+    sM = (pR - pL + rho_L * uL * (sL - uL) - rho_R * uR * (sR - uR)) / (rho_L * (sL - uL) - rho_R * (sR - uR))
+    sM = s_fixed if fixed else sM
 
-    if sM >= 0.0:
-        a, ars, arg, rho, u, p, rE, ares, areg, rs, rg, S = aL, ars_L, arg_L, rho_L, uL, pL, rE_L, ares_L, areg_L, rsL, rgL, sL
-        ng, eh = ngL, ehL
-    else:
-        a, ars, arg, rho, u, p, rE, ares, areg, rs, rg, S = aR, ars_R, arg_R, rho_R, uR, pR, rE_R, ares_R, areg_R, rsR, rgR, sR
-        ng, eh = ngR, ehR
+    # upwind side of the contact
+    left = sM >= 0.0
+    a = aL if left else aR
+    ars = ars_L if left else ars_R
+    arg = arg_L if left else arg_R
+    rho = rho_L if left else rho_R
+    u = uL if left else uR
+    p = pL if left else pR
+    rE = rE_L if left else rE_R
+    ares = ares_L if left else ares_R
+    areg = areg_L if left else areg_R
+    S = sL if left else sR
+    ng = ngL if left else ngR
+    eh = ehL if left else ehR
 
-    # physical flux of the upwind side
-    f_ars = ars * u
-    f_arg = arg * u
-    f_mom = rho * u * u + p
-    f_ene = (rE + p) * u
-    f_ares = ares * u
-    f_areg = areg * u
-    u_face = u
-    if (sM >= 0.0 and sL < 0.0) or (sM < 0.0 and sR > 0.0):
-        # star region on the upwind side of the contact: F* = F + S (U* - U)
-        ratio = (S - u) / (S - sM)
-        p_star = p + rho * (u - S) * (u - sM)
-        rE_star = ((S - u) * rE - p * u + p_star * sM) / (S - sM)
-        f_ars = ars * ratio * sM
-        f_arg = arg * ratio * sM
-        f_mom = rho * ratio * sM * sM + p_star
-        f_ene = (rE_star + p_star) * sM
-        f_ares += S * (_star_phase_energy(a, rs, p, ratio, g1, pi1, star_code) - ares)
-        f_areg += S * (_star_phase_energy(1.0 - a, rg, p, ratio, g2, pi2, star_code) - areg)
-        u_face = sM
+    # star region on the upwind side of the contact: F* = F + S (U* - U)
+    star = (sL < 0.0) if left else (sR > 0.0)
+    inv_SsM = 1.0 / (S - sM)
+    ratio = (S - u) * inv_SsM
+    p_star = p + rho * (u - S) * (u - sM)
+    rE_star = ((S - u) * rE - p * u + p_star * sM) * inv_SsM
+    es = _star_phase_energy(a, p, ratio, g1, pi1, hugoniot)
+    eg = _star_phase_energy(1.0 - a, p, ratio, g2, pi2, hugoniot)
+
+    # physical flux of the upwind side, or the star flux
+    f_ars = ars * ratio * sM if star else ars * u
+    f_arg = arg * ratio * sM if star else arg * u
+    f_mom = rho * ratio * sM * sM + p_star if star else rho * u * u + p
+    f_ene = (rE_star + p_star) * sM if star else (rE + p) * u
+    f_ares = ares * u + S * (es - ares) if star else ares * u
+    f_areg = areg * u + S * (eg - areg) if star else areg * u
+    u_face = sM if star else u
     f_rho = f_ars + f_arg
     # passive scalars ride on the mass fluxes of the upwind side: N_g = rho n_g, (a rho)_s E_hs
     return a * u_face, f_ars, f_arg, f_mom, f_ene, f_ares, f_areg, f_rho * ng, f_ars * eh, u_face

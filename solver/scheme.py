@@ -1,24 +1,42 @@
-"""Finite-volume kernels over whole arrays: relaxation pass, ghost cells, MUSCL-HLLC right-hand side.
+"""Finite-volume kernels over one block of SIMD lanes: the fused MUSCL-HLLC-update-relaxation stage, the
+relaxation pass of the initial state, and the ghost cells.
 
-Arrays are ``(variable, x, realization)`` (see ``state.py``); every kernel loops x outside and the
-realization inside, and skips realizations whose ``mask`` is False (finished or failed), so a
-realization's bits never depend on which other realizations share its batch.
+A block holds up to ``state.LANES`` realizations.  Its state is a tuple of (x, lane) arrays, one per
+variable in ``state.py`` order (U[ARS][i, r]), so that every row a lane loop writes is its own allocation
+(with ``flags.noalias`` LLVM then needs no run-time overlap checks).  Every kernel loops x outside and the
+lanes inside, and every lane loop is branch-free (values are selected, never branched on), so LLVM
+vectorises it and each realization is one SIMD lane.  Lanes that do not step (finished for this output
+time, or failed) are computed like the others and their results discarded by the selects, so a
+realization's bits never depend on which other realizations share its block, nor on the block's position
+in the batch.
+
+One stage (physics.md 4.2-4.4) is a single sweep over the faces.  At face f the face states are
+reconstructed (MUSCL; the limited slope of each cell is computed once and carried to the next face), the
+HLLC flux is computed into a two-face ring buffer, and cell f-1, whose two face fluxes are now known, is
+updated and relaxed at once (physics.md 4.3), writing the next stage's conserved state and primitives
+into separate buffers.  No flux array over the grid, no dU/dt array, no separate relaxation pass.
 """
 import math
 
 import numpy as np
 from numba import njit
 
-from .configuration import configuration_pressure
-from .flags import FASTMATH
-from .hotspot import compaction_coefficient, compaction_speed, hotspot_heating, pore_radius
+from .configuration import configuration_constants, configuration_pressure_c
+from .flags import ALLOCATING, INLINE, KERNEL
+from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
 from .relaxation import mixture_pressure, relaxed_fraction, relaxed_pressure
-from .riemann import frozen_sound_speed, hllc_flux
+from .riemann import hllc_flux
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
-                    FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NPRIM, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
+                    FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG,
+                    W_RS, W_U)
+
+# rows of a face-flux buffer (NFLUX, lanes): the NVAR fluxes (row A_S holds u* alpha_upwind, the flux of
+# the alpha_s update) and the face velocity u*
+F_USTAR = NVAR
+NFLUX = NVAR + 1
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(**INLINE)
 def _fail(status, fail_cell, fail_time, r, code, cell, t):
     if status[r] == 0:
         status[r] = code
@@ -26,247 +44,417 @@ def _fail(status, fail_cell, fail_time, r, code, cell, t):
         fail_time[r] = t
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def relax_and_primitives(U, W, smax, mask, status, fail_cell, fail_time, t, skips, prm):
-    """Instantaneous pressure relaxation of every interior cell, then primitives and max wave speed.
+@njit(**INLINE)
+def relax_cell(a1, ars, arg, mom, ene, ares, areg, g1, pi1, g2, pi2):
+    """Instantaneous pressure relaxation of one cell (physics.md 4.3), branch-free.
 
-    physics.md 4.3: closed-form relaxed pressure, volume fractions alpha_k(p), then the mixture pressure
-    from the conserved total energy and the phase energies reinitialised from it (energy conserved
-    exactly).  Where the reinitialised pressure is inadmissible, the relaxed phase state is kept for
-    this cell and stage and counted in ``skips`` (the documented exception of 4.3).  Any other
-    inadmissible state fails the realization with a status code, the cell and the time.
+    Closed-form relaxed pressure, volume fractions alpha_k(p), then the mixture pressure from the
+    conserved total energy and the phase energies reinitialised from it (energy conserved exactly).
+    Where the reinitialised pressure is inadmissible the relaxed pressure is kept (``skip`` is True: the
+    documented exception of 4.3).
+
+    Returns
+    -------
+    (code, alpha_s, p, ares, areg, u, rho_s, rho_g, 1/rho, c_f, skip): ``code`` is OK or the first failed check
+    (non-finite state, alpha_s or partial densities out of range, inadmissible relaxed pressure, relaxed
+    alpha_s out of range), in that order.
+    """
+    finite = (math.isfinite(a1) and math.isfinite(ares) and math.isfinite(areg) and math.isfinite(mom)
+              and math.isfinite(ene))
+    fractions_ok = a1 > 0.0 and a1 < 1.0 and ars > 0.0 and arg > 0.0
+    a2 = 1.0 - a1
+    # divisions are the slowest vector instructions: one reciprocal serves both phases (p_k, rho_k) and
+    # one serves u, n_g and the sound speed
+    inv_a12 = 1.0 / (a1 * a2)
+    p1 = (g1 - 1.0) * ares * (a2 * inv_a12) - g1 * pi1
+    p2 = (g2 - 1.0) * areg * (a1 * inv_a12) - g2 * pi2
+    pr = relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2)
+    pressure_ok = pr + pi1 > 0.0 and pr + pi2 > 0.0  # also catches NaN
+    a1n = relaxed_fraction(a1, p1, pr, g1, pi1)
+    relaxed_ok = a1n > 0.0 and a1n < 1.0
+    code = OK if relaxed_ok else FAIL_ALPHA
+    code = code if pressure_ok else FAIL_PRESSURE
+    code = code if fractions_ok else FAIL_ALPHA
+    code = code if finite else FAIL_NAN
+    a2n = 1.0 - a1n
+    rho = ars + arg
+    inv_rho = 1.0 / rho
+    u = mom * inv_rho
+    pm = mixture_pressure(a1n, ene - 0.5 * mom * u, g1, pi1, g2, pi2)
+    reset = pm + pi1 > 0.0 and pm + pi2 > 0.0
+    p = pm if reset else pr
+    ares_n = a1n * (p + g1 * pi1) * (1.0 / (g1 - 1.0))  # invariant reciprocal, hoisted out of the loop
+    areg_n = a2n * (p + g2 * pi2) * (1.0 / (g2 - 1.0))
+    inv_a12n = 1.0 / (a1n * a2n)
+    rs = ars * (a2n * inv_a12n)
+    rg = arg * (a1n * inv_a12n)
+    # frozen sound speed c_f^2 = sum a_k g_k (p + pi_k)/rho (riemann.frozen_sound_speed), rho = sum a_k rho_k
+    cf = math.sqrt((a1n * g1 * (p + pi1) + a2n * g2 * (p + pi2)) * inv_rho)
+    return code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, cf, not reset
+
+
+@njit(**KERNEL)
+def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, fcell, prm):
+    """Relaxation pass over every interior cell, in place, then primitives and max wave speed.
+
+    Used for the initial state; the time steps relax inside ``stage``.  Lanes with ``mask`` False are
+    left unchanged; a lane whose state is inadmissible is failed (status code, first failing cell, time)
+    and its cells from the failing one on are left as they were.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
-    nx = U.shape[1] - 2 * NG
-    nr = U.shape[2]
-    for r in range(nr):
-        if mask[r]:
-            smax[r] = 0.0
+    nx = U[A_S].shape[0] - 2 * NG
+    nl = U[A_S].shape[1]
+    for r in range(nl):
+        fcode[r] = OK
+        fcell[r] = 0
+        smax[r] = smax[r] if not mask[r] else 0.0
     for i in range(NG, NG + nx):
-        for r in range(nr):
-            if not mask[r]:
-                continue
-            a1 = U[A_S, i, r]
-            ars = U[ARS, i, r]
-            arg = U[ARG, i, r]
-            ares = U[ARES, i, r]
-            areg = U[AREG, i, r]
-            mom = U[MOM, i, r]
-            ene = U[ENE, i, r]
-            if not (math.isfinite(a1) and math.isfinite(ares) and math.isfinite(areg)
-                    and math.isfinite(mom) and math.isfinite(ene)):
-                _fail(status, fail_cell, fail_time, r, FAIL_NAN, i - NG, t[r])
-                mask[r] = False
-                continue
-            if not (a1 > 0.0 and a1 < 1.0 and ars > 0.0 and arg > 0.0):
-                _fail(status, fail_cell, fail_time, r, FAIL_ALPHA, i - NG, t[r])
-                mask[r] = False
-                continue
-            a2 = 1.0 - a1
-            p1 = (g1 - 1.0) * ares / a1 - g1 * pi1
-            p2 = (g2 - 1.0) * areg / a2 - g2 * pi2
-            pr = relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2)
-            if not (pr + pi1 > 0.0 and pr + pi2 > 0.0):  # also catches NaN
-                _fail(status, fail_cell, fail_time, r, FAIL_PRESSURE, i - NG, t[r])
-                mask[r] = False
-                continue
-            a1n = relaxed_fraction(a1, p1, pr, g1, pi1)
-            if not (a1n > 0.0 and a1n < 1.0):
-                _fail(status, fail_cell, fail_time, r, FAIL_ALPHA, i - NG, t[r])
-                mask[r] = False
-                continue
-            a2n = 1.0 - a1n
-            rho = ars + arg
-            u = mom / rho
-            pm = mixture_pressure(a1n, ene - 0.5 * mom * u, g1, pi1, g2, pi2)
-            if pm + pi1 > 0.0 and pm + pi2 > 0.0:
-                p = pm
-            else:
-                p = pr
-                skips[r] += 1
-            U[A_S, i, r] = a1n
-            U[ARES, i, r] = a1n * (p + g1 * pi1) / (g1 - 1.0)
-            U[AREG, i, r] = a2n * (p + g2 * pi2) / (g2 - 1.0)
-            rs = ars / a1n
-            rg = arg / a2n
-            W[W_A, i, r] = a1n
-            W[W_RS, i, r] = rs
-            W[W_RG, i, r] = rg
-            W[W_U, i, r] = u
-            W[W_P, i, r] = p
-            W[W_NG, i, r] = U[NGP, i, r] / rho
-            W[W_EHS, i, r] = U[EHS, i, r] / ars
-            s = abs(u) + frozen_sound_speed(a1n, rs, rg, p, g1, pi1, g2, pi2)
-            if s > smax[r]:
-                smax[r] = s
+        for r in range(nl):
+            ars = U[ARS][i, r]
+            arg = U[ARG][i, r]
+            code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, cf, skip = relax_cell(
+                U[A_S][i, r], ars, arg, U[MOM][i, r], U[ENE][i, r], U[ARES][i, r], U[AREG][i, r],
+                g1, pi1, g2, pi2)
+            prev = fcode[r]
+            first = prev == OK and code != OK
+            fcode[r] = code if first else prev
+            fcell[r] = i - NG if first else fcell[r]
+            ok = mask[r] and prev == OK and code == OK
+            skips[r] += 1 if (ok and skip) else 0
+            U[A_S][i, r] = a1n if ok else U[A_S][i, r]
+            U[ARES][i, r] = ares_n if ok else U[ARES][i, r]
+            U[AREG][i, r] = areg_n if ok else U[AREG][i, r]
+            W[W_A][i, r] = a1n if ok else W[W_A][i, r]
+            W[W_RS][i, r] = rs if ok else W[W_RS][i, r]
+            W[W_RG][i, r] = rg if ok else W[W_RG][i, r]
+            W[W_U][i, r] = u if ok else W[W_U][i, r]
+            W[W_P][i, r] = p if ok else W[W_P][i, r]
+            W[W_NG][i, r] = U[NGP][i, r] * inv_rho if ok else W[W_NG][i, r]
+            W[W_EHS][i, r] = U[EHS][i, r] / ars if ok else W[W_EHS][i, r]
+            s = abs(u) + cf
+            smax[r] = s if (ok and s > smax[r]) else smax[r]
+    for r in range(nl):
+        if mask[r] and fcode[r] != OK:
+            _fail(status, fail_cell, fail_time, r, fcode[r], fcell[r], t[r])
+            mask[r] = False
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _fill_side(W, mask, inner0, inner1, ghost0, ghost1, bc, v):
-    nr = W.shape[2]
-    for k in range(NPRIM):
-        for r in range(nr):
-            if mask[r]:
-                if bc == BC_TRANSMISSIVE:
-                    W[k, ghost0, r] = W[k, inner0, r]
-                    W[k, ghost1, r] = W[k, inner0, r]
-                else:
-                    W[k, ghost0, r] = W[k, inner0, r]
-                    W[k, ghost1, r] = W[k, inner1, r]
+@njit(**INLINE)
+def _copy_ghosts(w, inner0, inner1, ghost0, ghost1, transmissive):
+    """Ghosts of one primitive: copies (transmissive) or mirror images of the interior cells."""
+    nl = w.shape[1]
+    for r in range(nl):
+        w[ghost0, r] = w[inner0, r]
+        w[ghost1, r] = w[inner0, r] if transmissive else w[inner1, r]
+
+
+@njit(**INLINE)
+def _fill_side(W, inner0, inner1, ghost0, ghost1, bc, v):
+    tr = bc == BC_TRANSMISSIVE
+    _copy_ghosts(W[W_A], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_RS], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_RG], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_U], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_P], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_NG], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_EHS], inner0, inner1, ghost0, ghost1, tr)
     if bc == BC_WALL or bc == BC_PISTON:
         # mirror ghosts, u_ghost = 2 v - u: HLLC then gives S_M = v on the boundary face (physics.md 4.5)
         vv = v if bc == BC_PISTON else 0.0
-        for r in range(nr):
-            if mask[r]:
-                W[W_U, ghost0, r] = 2.0 * vv - W[W_U, inner0, r]
-                W[W_U, ghost1, r] = 2.0 * vv - W[W_U, inner1, r]
+        wu = W[W_U]
+        for r in range(wu.shape[1]):
+            wu[ghost0, r] = 2.0 * vv - wu[inner0, r]
+            wu[ghost1, r] = 2.0 * vv - wu[inner1, r]
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def fill_ghosts(W, mask, prm):
-    """Ghost primitives for piston, wall and transmissive boundaries on the fixed grid (physics.md 4.5)."""
-    nx = W.shape[1] - 2 * NG
+@njit(**KERNEL)
+def fill_ghosts(W, prm):
+    """Ghost primitives for piston, wall and transmissive boundaries on the fixed grid (physics.md 4.5).
+
+    Filled for every lane: the ghosts are a function of the lane's own interior cells only.
+    """
+    nx = W[W_A].shape[0] - 2 * NG
     # left: ghost NG-1 mirrors cell NG, ghost NG-2 mirrors cell NG+1
-    _fill_side(W, mask, NG, NG + 1, NG - 1, NG - 2, prm.bc_left, prm.v_left)
+    _fill_side(W, NG, NG + 1, NG - 1, NG - 2, prm.bc_left, prm.v_left)
     last = NG + nx - 1
-    _fill_side(W, mask, last, last - 1, last + 1, last + 2, prm.bc_right, prm.v_right)
+    _fill_side(W, last, last - 1, last + 1, last + 2, prm.bc_right, prm.v_right)
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def _half_slope(wm, w0, wp, limiter):
-    """Half the limited slope of MUSCL (physics.md 4.4): minmod (0) or van Leer (1)."""
+@njit(**INLINE)
+def _minmod_half(wm, w0, wp):
+    """Half the minmod-limited slope of MUSCL (physics.md 4.4)."""
     dl = w0 - wm
     dr = wp - w0
-    if dl * dr <= 0.0:
-        return 0.0
-    if limiter == 1:
-        return dl * dr / (dl + dr)
-    if abs(dl) < abs(dr):
-        return 0.5 * dl
-    return 0.5 * dr
+    h = 0.5 * dl if abs(dl) < abs(dr) else 0.5 * dr
+    return 0.0 if dl * dr <= 0.0 else h
 
 
-@njit(cache=True, fastmath=FASTMATH)
-def rhs(W, dUdt, F, ustar, div, mask, prm):
-    """Semi-discrete right-hand side L(U) of the six-equation system plus the hot-spot source.
+@njit(**INLINE)
+def _vanleer_half(wm, w0, wp):
+    """Half the van Leer-limited slope of MUSCL (physics.md 4.4)."""
+    dl = w0 - wm
+    dr = wp - w0
+    h = dl * dr / (dl + dr)
+    return 0.0 if dl * dr <= 0.0 else h
 
-    Faces: HLLC on (first order) cell values or (second order) MUSCL-reconstructed primitives.
-    Cells: conservative differences, the non-conservative alpha_s and phase-energy terms of
-    physics.md 4.2, and (when enabled) the pore-wall heating beta_s Rdot 4 pi R^2 N_g of 5.5 into
-    alpha_s rho_s E_hs.  ``div`` receives the face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx.
+
+@njit(**INLINE)
+def _reconstruct(wm, w0, wp, sp, second, vanleer):
+    """(left face state of the cell left of the face, right face state, half slope of the cell right of
+    the face) for one primitive: cell values (first order) or MUSCL (physics.md 4.4)."""
+    if second:
+        h = _vanleer_half(wm, w0, wp) if vanleer else _minmod_half(wm, w0, wp)
+        return wm + sp, w0 - h, h
+    return wm, w0, 0.0
+
+
+@njit(**INLINE)
+def _face_states_all(W, c, WL, WR, S, cur, second, vanleer):
+    """Face states WL, WR of every primitive at the face between cells c-1 and c.
+
+    MUSCL: cell c-1 is reconstructed towards its right face with its half slope ``S[k][1 - cur]``
+    (computed at the previous face), cell c towards its left face with its half slope, computed here into
+    ``S[k][cur]`` (used again at the next face): each slope is computed once.  ``second`` and ``vanleer``
+    are constant at each call site, so one variant is compiled into each loop.  One loop over the lanes
+    writes all 21 rows (each its own array).
+    """
+    prev = 1 - cur
+    w_a, w_rs, w_rg, w_u, w_p, w_ng, w_eh = W[W_A], W[W_RS], W[W_RG], W[W_U], W[W_P], W[W_NG], W[W_EHS]
+    s_a, s_rs, s_rg, s_u, s_p, s_ng, s_eh = S[W_A], S[W_RS], S[W_RG], S[W_U], S[W_P], S[W_NG], S[W_EHS]
+    nl = w_a.shape[1]
+    for r in range(nl):
+        WL[W_A][r], WR[W_A][r], s_a[cur, r] = _reconstruct(w_a[c - 1, r], w_a[c, r], w_a[c + 1, r],
+                                                           s_a[prev, r], second, vanleer)
+        WL[W_RS][r], WR[W_RS][r], s_rs[cur, r] = _reconstruct(w_rs[c - 1, r], w_rs[c, r], w_rs[c + 1, r],
+                                                              s_rs[prev, r], second, vanleer)
+        WL[W_RG][r], WR[W_RG][r], s_rg[cur, r] = _reconstruct(w_rg[c - 1, r], w_rg[c, r], w_rg[c + 1, r],
+                                                              s_rg[prev, r], second, vanleer)
+        WL[W_U][r], WR[W_U][r], s_u[cur, r] = _reconstruct(w_u[c - 1, r], w_u[c, r], w_u[c + 1, r],
+                                                           s_u[prev, r], second, vanleer)
+        WL[W_P][r], WR[W_P][r], s_p[cur, r] = _reconstruct(w_p[c - 1, r], w_p[c, r], w_p[c + 1, r],
+                                                           s_p[prev, r], second, vanleer)
+        WL[W_NG][r], WR[W_NG][r], s_ng[cur, r] = _reconstruct(w_ng[c - 1, r], w_ng[c, r], w_ng[c + 1, r],
+                                                              s_ng[prev, r], second, vanleer)
+        WL[W_EHS][r], WR[W_EHS][r], s_eh[cur, r] = _reconstruct(w_eh[c - 1, r], w_eh[c, r], w_eh[c + 1, r],
+                                                                s_eh[prev, r], second, vanleer)
+
+
+@njit(**INLINE)
+def _face_states(W, c, WL, WR, S, cur, order, limiter):
+    """Face states WL, WR (NPRIM rows of lanes) at the face left of cell c; see _face_states_row."""
+    if order == 2:
+        if limiter == 1:
+            _face_states_all(W, c, WL, WR, S, cur, True, True)
+        else:
+            _face_states_all(W, c, WL, WR, S, cur, True, False)
+    else:
+        _face_states_all(W, c, WL, WR, S, cur, False, False)
+
+
+@njit(**INLINE)
+def _face_fluxes(WL, WR, F, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed):
+    """HLLC flux of every lane through one face from the face states WL, WR into row ``cur`` of F
+    (physics.md 4.2)."""
+    nl = WL[W_A].shape[0]
+    for r in range(nl):
+        fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_flux(
+            WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r], WL[W_NG][r], WL[W_EHS][r],
+            WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], WR[W_NG][r], WR[W_EHS][r],
+            g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
+        F[A_S][cur, r] = fa
+        F[ARS][cur, r] = f1
+        F[ARG][cur, r] = f2
+        F[MOM][cur, r] = f3
+        F[ENE][cur, r] = f4
+        F[ARES][cur, r] = f5
+        F[AREG][cur, r] = f6
+        F[NGP][cur, r] = f7
+        F[EHS][cur, r] = f8
+        F[F_USTAR][cur, r] = us
+
+
+@njit(**INLINE)
+def _rk(u0, u, rate, dt, w0, w1, first):
+    """SSP-RK2 combination: u + dt L (first stage or Euler) or w0 u0 + w1 (u + dt L) (physics.md 4.4)."""
+    return u + dt * rate if first else w0 * u0 + w1 * (u + dt * rate)
+
+
+@njit(**KERNEL)
+def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips, div_prev,
+          div_out, average_div, bflux, bw, F, S, WL, WR, heat, dv, fcode, fcell, smx, prm):
+    """One explicit stage Uo = w0 U0 + (1 - w0) (U + dt L(U)), relaxed, with primitives Wo.
+
+    ``w0`` = 0 is the Euler step and the first SSP-RK2 stage, 0.5 the second (Heun) stage.  L(U) is the
+    semi-discrete right-hand side of physics.md 4.2 from the primitives ``Wi`` of U (ghosts filled):
+    HLLC fluxes of first-order cell values or MUSCL-reconstructed primitives, the non-conservative
+    alpha_s and phase-energy terms, and (when enabled) the pore-wall heating beta_s Rdot 4 pi R^2 N_g of
+    5.5 into alpha_s rho_s E_hs.  Each updated cell is relaxed at once (physics.md 4.3).
+
+    States are tuples of (x, lane) arrays, one per variable (``state.py`` order): each row that a lane
+    loop writes is its own allocation, which with ``noalias`` spares LLVM every run-time overlap check.
+
+    Lanes with ``mask`` False copy U into Uo and Wi into Wo.  A lane whose relaxed state is inadmissible
+    is failed (status, cell, time; ``mask`` cleared) and, as in a sequential sweep, its cells from the
+    failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
+    face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or (``average_div``) its average with
+    ``div_prev``; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
+    F (NFLUX rows of (2, lanes): this and the previous face), S (NPRIM rows of (2, lanes): slopes),
+    WL, WR, heat, dv, fcode, fcell, smx are per-lane scratch.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
-    nx = W.shape[1] - 2 * NG
-    nr = W.shape[2]
-    dx = prm.dx
-    second = prm.order == 2
-    lim = prm.limiter
-    for f in range(nx + 1):
-        iL = f + NG - 1
-        iR = f + NG
-        s_fix = math.nan
-        if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
-            s_fix = prm.v_left if prm.bc_left == BC_PISTON else 0.0
-        elif f == nx and prm.bc_right != BC_TRANSMISSIVE:
-            s_fix = prm.v_right if prm.bc_right == BC_PISTON else 0.0
-        for r in range(nr):
-            if not mask[r]:
-                continue
-            aL = W[W_A, iL, r]
-            rsL = W[W_RS, iL, r]
-            rgL = W[W_RG, iL, r]
-            uL = W[W_U, iL, r]
-            pL = W[W_P, iL, r]
-            nL = W[W_NG, iL, r]
-            eL = W[W_EHS, iL, r]
-            aR = W[W_A, iR, r]
-            rsR = W[W_RS, iR, r]
-            rgR = W[W_RG, iR, r]
-            uR = W[W_U, iR, r]
-            pR = W[W_P, iR, r]
-            nR = W[W_NG, iR, r]
-            eR = W[W_EHS, iR, r]
-            if second:
-                aL += _half_slope(W[W_A, iL - 1, r], aL, aR, lim)
-                rsL += _half_slope(W[W_RS, iL - 1, r], rsL, rsR, lim)
-                rgL += _half_slope(W[W_RG, iL - 1, r], rgL, rgR, lim)
-                uL += _half_slope(W[W_U, iL - 1, r], uL, uR, lim)
-                pL += _half_slope(W[W_P, iL - 1, r], pL, pR, lim)
-                nL += _half_slope(W[W_NG, iL - 1, r], nL, nR, lim)
-                eL += _half_slope(W[W_EHS, iL - 1, r], eL, eR, lim)
-                # right state: cell iR reconstructed towards its left face (un-updated cell values)
-                aR -= _half_slope(W[W_A, iL, r], aR, W[W_A, iR + 1, r], lim)
-                rsR -= _half_slope(W[W_RS, iL, r], rsR, W[W_RS, iR + 1, r], lim)
-                rgR -= _half_slope(W[W_RG, iL, r], rgR, W[W_RG, iR + 1, r], lim)
-                uR -= _half_slope(W[W_U, iL, r], uR, W[W_U, iR + 1, r], lim)
-                pR -= _half_slope(W[W_P, iL, r], pR, W[W_P, iR + 1, r], lim)
-                nR -= _half_slope(W[W_NG, iL, r], nR, W[W_NG, iR + 1, r], lim)
-                eR -= _half_slope(W[W_EHS, iL, r], eR, W[W_EHS, iR + 1, r], lim)
-            fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_flux(aL, rsL, rgL, uL, pL, nL, eL,
-                                                                aR, rsR, rgR, uR, pR, nR, eR,
-                                                                g1, pi1, g2, pi2, prm.star, s_fix)
-            F[0, f, r] = fa
-            F[1, f, r] = f1
-            F[2, f, r] = f2
-            F[3, f, r] = f3
-            F[4, f, r] = f4
-            F[5, f, r] = f5
-            F[6, f, r] = f6
-            F[7, f, r] = f7
-            F[8, f, r] = f8
-            ustar[f, r] = us
-    inv_dx = 1.0 / dx
-    for j in range(nx):
-        c = j + NG
-        for r in range(nr):
-            if not mask[r]:
-                continue
-            du = ustar[j + 1, r] - ustar[j, r]
-            a = W[W_A, c, r]
-            p = W[W_P, c, r]
-            dUdt[A_S, c, r] = -(F[0, j + 1, r] - F[0, j, r] - a * du) * inv_dx
-            dUdt[ARS, c, r] = -(F[ARS, j + 1, r] - F[ARS, j, r]) * inv_dx
-            dUdt[ARG, c, r] = -(F[ARG, j + 1, r] - F[ARG, j, r]) * inv_dx
-            dUdt[MOM, c, r] = -(F[MOM, j + 1, r] - F[MOM, j, r]) * inv_dx
-            dUdt[ENE, c, r] = -(F[ENE, j + 1, r] - F[ENE, j, r]) * inv_dx
-            dUdt[ARES, c, r] = -(F[ARES, j + 1, r] - F[ARES, j, r] + a * p * du) * inv_dx
-            dUdt[AREG, c, r] = -(F[AREG, j + 1, r] - F[AREG, j, r] + (1.0 - a) * p * du) * inv_dx
-            dUdt[NGP, c, r] = -(F[NGP, j + 1, r] - F[NGP, j, r]) * inv_dx
-            heat = 0.0
-            dv = du * inv_dx
-            if prm.hotspot == 1 and dv < 0.0:
-                # pore-wall heating only under compaction (physics.md 5.4, 5.5)
-                rs = W[W_RS, c, r]
-                rg = W[W_RG, c, r]
-                n_pores = (a * rs + (1.0 - a) * rg) * W[W_NG, c, r]
-                ag = 1.0 - a
-                R = pore_radius(ag, n_pores)
-                K = compaction_coefficient(a, rs, rg, p, g1, pi1, g2, pi2)
-                Rdot = compaction_speed(R, dv, K, ag)
-                if Rdot > 0.0:
-                    beta = configuration_pressure(a, rs, prm.A_B, prm.m_B, prm.n_B, prm.a0_B)
-                    heat = hotspot_heating(beta, Rdot, R, n_pores)
-            dUdt[EHS, c, r] = -(F[EHS, j + 1, r] - F[EHS, j, r]) * inv_dx + heat
-            div[j, r] = dv
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def axpy_stage(U, U0, dUdt, dt, mask, w0):
-    """SSP-RK2 stage: U <- w0 U0 + (1 - w0) (U + dt dUdt) on interior cells of masked realizations."""
-    nv = U.shape[0]
-    nx = U.shape[1] - 2 * NG
-    nr = U.shape[2]
+    nx = U[A_S].shape[0] - 2 * NG
+    nl = U[A_S].shape[1]
+    inv_dx = 1.0 / prm.dx
+    hugoniot = prm.star == 1
+    hot = prm.hotspot == 1
+    first = w0 == 0.0
     w1 = 1.0 - w0
-    for k in range(nv):
-        for i in range(NG, NG + nx):
-            for r in range(nr):
-                if mask[r]:
-                    if w0 == 0.0:
-                        U[k, i, r] = U[k, i, r] + dt[r] * dUdt[k, i, r]
-                    else:
-                        U[k, i, r] = w0 * U0[k, i, r] + w1 * (U[k, i, r] + dt[r] * dUdt[k, i, r])
+    g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
+    for r in range(nl):
+        fcode[r] = OK
+        fcell[r] = 0
+        smx[r] = 0.0
+    if prm.order == 2:
+        # half slopes of the ghost cell left of face 0, into the "previous face" row
+        _face_states(Wi, NG - 1, WL, WR, S, 1, prm.order, prm.limiter)
+    for f in range(nx + 1):
+        cur = f % 2
+        _face_states(Wi, f + NG, WL, WR, S, cur, prm.order, prm.limiter)
+        fixed = False
+        s_fixed = 0.0
+        if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
+            fixed = True
+            s_fixed = prm.v_left if prm.bc_left == BC_PISTON else 0.0
+        elif f == nx and prm.bc_right != BC_TRANSMISSIVE:
+            fixed = True
+            s_fixed = prm.v_right if prm.bc_right == BC_PISTON else 0.0
+        if hugoniot:
+            _face_fluxes(WL, WR, F, cur, g1, pi1, g2, pi2, True, fixed, s_fixed)
+        else:
+            _face_fluxes(WL, WR, F, cur, g1, pi1, g2, pi2, False, fixed, s_fixed)
+        if f == 0 or f == nx:
+            side = 0 if f == 0 else 1
+            for q in range(len(TRACKED)):
+                fk = F[TRACKED[q]]
+                bq = bflux[q]
+                for r in range(nl):
+                    b = bq[side, r]
+                    bq[side, r] = b + bw * dt[r] * fk[cur, r] if mask[r] else b
+        if f >= 1:
+            j = f - 1
+            _update_cell(U0, U, Uo, Wi, Wo, j + NG, j, 1 - cur, cur, w0, w1, first, dt, mask, skips,
+                         div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
+                         prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2)
+    for r in range(nl):
+        if mask[r]:
+            smax[r] = smx[r]
+            if fcode[r] != OK:
+                _fail(status, fail_cell, fail_time, r, fcode[r], fcell[r], t[r])
+                mask[r] = False
+    fill_ghosts(Wo, prm)
 
 
-def allocate_scratch(nvar, nx, nr):
-    """Work arrays of one batch (allocated once, outside the time loop)."""
-    return (np.zeros((nvar, nx + 1, nr)), np.zeros((nx + 1, nr)), np.zeros((nx, nr)))
+@njit(**INLINE)
+def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out,
+                 average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0,
+                 g1, pi1, g2, pi2):
+    """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right)."""
+    nl = dt.shape[0]
+    us = F[F_USTAR]
+    noise = ROUNDOFF_COMPRESSION * inv_dx
+    n_compressed = 0
+    for r in range(nl):
+        d = (us[fr, r] - us[fl, r]) * inv_dx
+        dv[r] = d
+        div_out[j, r] = 0.5 * (div_prev[j, r] + d) if average_div else d
+        n_compressed += 1 if d < -noise * smax[r] else 0
+    if hot and n_compressed > 0:
+        # pore-wall heating only under compaction (physics.md 5.4, 5.5) that is not round-off
+        # (hotspot.ROUNDOFF_COMPRESSION); the pass is skipped when no lane compresses
+        for r in range(nl):
+            a = Wi[W_A][c, r]
+            beta = configuration_pressure_c(a, Wi[W_RS][c, r], A_B, m_B, n_B, a0_B, g0, dg0)
+            h = compaction_heating(beta, dv[r], a, Wi[W_P][c, r], g1, pi1, g2, pi2)
+            heat[r] = h if dv[r] < -noise * smax[r] else 0.0
+    else:
+        for r in range(nl):
+            heat[r] = 0.0
+    for r in range(nl):
+        du = us[fr, r] - us[fl, r]
+        a = Wi[W_A][c, r]
+        p = Wi[W_P][c, r]
+        dtr = dt[r]
+        # semi-discrete right-hand side (physics.md 4.2) and the RK combination
+        L_a = -(F[A_S][fr, r] - F[A_S][fl, r] - a * du) * inv_dx
+        L_ars = -(F[ARS][fr, r] - F[ARS][fl, r]) * inv_dx
+        L_arg = -(F[ARG][fr, r] - F[ARG][fl, r]) * inv_dx
+        L_mom = -(F[MOM][fr, r] - F[MOM][fl, r]) * inv_dx
+        L_ene = -(F[ENE][fr, r] - F[ENE][fl, r]) * inv_dx
+        L_ares = -(F[ARES][fr, r] - F[ARES][fl, r] + a * p * du) * inv_dx
+        L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
+        L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
+        L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
+        n_a = _rk(U0[A_S][c, r], U[A_S][c, r], L_a, dtr, w0, w1, first)
+        n_ars = _rk(U0[ARS][c, r], U[ARS][c, r], L_ars, dtr, w0, w1, first)
+        n_arg = _rk(U0[ARG][c, r], U[ARG][c, r], L_arg, dtr, w0, w1, first)
+        n_mom = _rk(U0[MOM][c, r], U[MOM][c, r], L_mom, dtr, w0, w1, first)
+        n_ene = _rk(U0[ENE][c, r], U[ENE][c, r], L_ene, dtr, w0, w1, first)
+        n_ares = _rk(U0[ARES][c, r], U[ARES][c, r], L_ares, dtr, w0, w1, first)
+        n_areg = _rk(U0[AREG][c, r], U[AREG][c, r], L_areg, dtr, w0, w1, first)
+        n_ng = _rk(U0[NGP][c, r], U[NGP][c, r], L_ng, dtr, w0, w1, first)
+        n_ehs = _rk(U0[EHS][c, r], U[EHS][c, r], L_ehs, dtr, w0, w1, first)
+        # relaxation (physics.md 4.3)
+        code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, cf, skip = relax_cell(
+            n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, g1, pi1, g2, pi2)
+        m = mask[r]
+        prev = fcode[r]
+        first_fail = prev == OK and code != OK
+        fcode[r] = code if first_fail else prev
+        fcell[r] = j if first_fail else fcell[r]
+        ok = m and prev == OK and code == OK
+        skips[r] += 1 if (ok and skip) else 0
+        Uo[A_S][c, r] = a1n if ok else (n_a if m else U[A_S][c, r])
+        Uo[ARS][c, r] = n_ars if m else U[ARS][c, r]
+        Uo[ARG][c, r] = n_arg if m else U[ARG][c, r]
+        Uo[MOM][c, r] = n_mom if m else U[MOM][c, r]
+        Uo[ENE][c, r] = n_ene if m else U[ENE][c, r]
+        Uo[ARES][c, r] = ares_n if ok else (n_ares if m else U[ARES][c, r])
+        Uo[AREG][c, r] = areg_n if ok else (n_areg if m else U[AREG][c, r])
+        Uo[NGP][c, r] = n_ng if m else U[NGP][c, r]
+        Uo[EHS][c, r] = n_ehs if m else U[EHS][c, r]
+        Wo[W_A][c, r] = a1n if ok else Wi[W_A][c, r]
+        Wo[W_RS][c, r] = rs if ok else Wi[W_RS][c, r]
+        Wo[W_RG][c, r] = rg if ok else Wi[W_RG][c, r]
+        Wo[W_U][c, r] = u if ok else Wi[W_U][c, r]
+        Wo[W_P][c, r] = pn if ok else Wi[W_P][c, r]
+        Wo[W_NG][c, r] = n_ng * inv_rho if ok else Wi[W_NG][c, r]
+        Wo[W_EHS][c, r] = n_ehs / n_ars if ok else Wi[W_EHS][c, r]
+        s = abs(u) + cf
+        smx[r] = s if (ok and s > smx[r]) else smx[r]
+
+
+@njit(**ALLOCATING)
+def conserved_buffers(nxg, nl):
+    """A conserved state of one lane block: NVAR separate (x, lane) arrays in ``state.py`` order."""
+    return (np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
+            np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
+            np.zeros((nxg, nl)))
+
+
+@njit(**ALLOCATING)
+def primitive_buffers(nxg, nl):
+    """Primitives of one lane block: NPRIM separate (x, lane) arrays in ``state.py`` order."""
+    return (np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
+            np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)))
+
+
+@njit(**ALLOCATING)
+def face_buffers(nl):
+    """Per-lane scratch of a stage: fluxes (NFLUX x (2, nl)), slopes (NPRIM x (2, nl)), face states."""
+    F = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
+         np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)))
+    S = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
+         np.zeros((2, nl)), np.zeros((2, nl)))
+    WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+    WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+    return F, S, WL, WR

@@ -26,6 +26,12 @@ specific scalars n_g = N_g/rho (pores per kg) and E_hs (J per kg of solid).
 
 NG = 2  # ghost cells per side (MUSCL needs two)
 
+# Realizations advanced together in one block of SIMD lanes (solver/scheme.py): a batch is cut into blocks
+# of LANES realizations, the last block takes what is left.  Every lane executes the same IEEE operations
+# whether LLVM runs it in a vector or in the scalar remainder of a loop (no fast-math, solver/flags.py),
+# so neither the block width nor the lane position changes a realization's bits (tests/test_bench.py).
+LANES = 32
+
 # conserved variables
 A_S = 0
 ARS = 1
@@ -37,6 +43,9 @@ AREG = 6
 NGP = 7
 EHS = 8
 NVAR = 9
+
+# conservative components whose totals and boundary fluxes are tracked (physics.md 9.8)
+TRACKED = (ARS, ARG, MOM, ENE)
 
 # primitive variables
 W_A = 0

@@ -1,0 +1,124 @@
+"""Speed work: bit reproducibility across batch composition, the vectorisable elementary functions, and
+the `hotspots bench` / `hotspots warmup` entry points (no timed assertions)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.bench import PAPER, paper_params, paper_state, run_bench, warm_up
+from pipeline.config import load_config
+from solver import state as S
+from solver.integrate import integrate
+
+ROOT = Path(__file__).resolve().parents[1]
+OUTPUTS = ("frames", "time_above", "longest_above", "T_ps_max", "E_hs_max", "status", "fail_cell", "fail_time",
+           "steps", "energy_reset_skips", "totals0", "totals1", "boundary_flux", "U")
+
+
+def _batch(U, idx, prm, times, **kw):
+    out = integrate(np.ascontiguousarray(U[:, :, idx]), times, prm, list(range(len(S.FIELD_NAMES))),
+                    PAPER["T_ig"], **kw)
+    return out
+
+
+def _assert_same(ref, ref_cols, other, other_cols, label):
+    for k in OUTPUTS:
+        a = np.take(ref[k], ref_cols, axis=-1)
+        b = np.take(other[k], other_cols, axis=-1)
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), f"{label}: {k}"
+
+
+@pytest.mark.parametrize("order, hotspot", [(2, 1), (1, 0)])
+def test_realization_bits_do_not_depend_on_its_batch(order, hotspot):
+    """7 random beds (one of them failing) as one batch, alone, in batches of 3 and 4, reversed, inside a
+    batch wider than one lane block (vector code; the small batches run in scalar loop remainders), and on
+    two threads: every output of every realization is bit-identical (np.array_equal)."""
+    cells = 48
+    prm = paper_params(cells, order, hotspot)
+    n_wide = S.LANES + 9  # one full lane block and a short one
+    U = paper_state(prm, cells, n_wide, seed=11)
+    # realization 5 starts with an inadmissible cell half-way through the run's domain of influence: it
+    # fails at t = 0 (status, cell, time recorded) while its batch mates go on
+    U[S.A_S, S.NG + 3, 5] = 1.2
+    dt = prm.cfl * prm.dx / 3000.0
+    times = np.array([0.0, 10 * dt, 25 * dt, 40 * dt])
+    everyone = list(range(7))
+    ref = _batch(U, everyone, prm, times)
+    assert list(ref["status"]) == [0, 0, 0, 0, 0, S.FAIL_ALPHA, 0]
+    assert np.isnan(ref["frames"][..., 5]).all() and np.isfinite(ref["frames"][..., 4]).all()
+    assert np.all(ref["steps"][ref["status"] == 0] > 20)
+    if hotspot:
+        assert np.any(ref["time_above"] > 0) or np.any(ref["E_hs_max"] > 0)
+    for r in everyone:
+        _assert_same(ref, [r], _batch(U, [r], prm, times), [0], f"alone {r}")
+    for part in ([0, 1, 2], [3, 4, 5, 6], [6, 2, 4], [5, 0, 3, 1]):
+        _assert_same(ref, part, _batch(U, part, prm, times), list(range(len(part))), f"batch {part}")
+    rev = everyone[::-1]
+    _assert_same(ref, rev, _batch(U, rev, prm, times), everyone, "reversed")
+    # the 7 at the start, in the middle and at the end of a wide batch (mixed with other beds)
+    wide = list(range(7, n_wide))
+    for pos in (0, S.LANES // 2, len(wide)):
+        order_ = wide[:pos] + everyone + wide[pos:]
+        _assert_same(ref, everyone, _batch(U, order_, prm, times), list(range(pos, pos + 7)), f"wide @{pos}")
+    for block in (None, 2, 3):
+        _assert_same(ref, everyone, _batch(U, everyone, prm, times, threads=2, block=block), everyone,
+                     f"threads=2 block={block}")
+    order_ = wide + everyone
+    _assert_same(ref, everyone, _batch(U, order_, prm, times, threads=2), list(range(len(wide), n_wide)),
+                 "wide, threads=2")
+
+
+def test_elementary_functions_are_accurate():
+    """vmath exp/log/pow/cbrt against the C library: within a few ulp, and exact special values."""
+    from numba import njit
+
+    from solver import vmath
+
+    @njit
+    def apply(x, y, out):
+        for i in range(x.shape[0]):
+            out[0, i] = vmath.exp(y[i])
+            out[1, i] = vmath.log(x[i])
+            out[2, i] = vmath.pow_pos(x[i], 5.5)
+            out[3, i] = vmath.cbrt(x[i])
+
+    rng = np.random.default_rng(0)
+    x = np.concatenate([10 ** rng.uniform(-300, 300, 4000), rng.uniform(0.5, 2.0, 4000)])
+    y = rng.uniform(-700, 700, x.size)
+    out = np.empty((4, x.size))
+    apply(x, y, out)
+
+    def ulps(got, ref):
+        return np.max(np.abs(got - ref) / np.spacing(np.abs(ref)))
+
+    assert ulps(out[0], np.exp(y)) <= 2
+    assert ulps(out[1], np.log(x)) <= 2
+    near = slice(4000, None)  # pow where the isentrope uses it: ratio near 1
+    assert ulps(out[2, near], x[near] ** 5.5) <= 8
+    assert ulps(out[3], np.cbrt(x)) <= 2
+    special = np.array([0.0, 1.0, math.inf, -1.0, math.nan])
+    sp = np.empty((4, special.size))
+    apply(np.where(special < 0, 1.0, special), special, sp)
+    assert sp[0, 0] == 1.0 and sp[0, 2] == math.inf and sp[0, 3] == math.exp(-1.0) and math.isnan(sp[0, 4])
+    assert sp[1, 0] == -math.inf and sp[1, 1] == 0.0 and sp[1, 2] == math.inf
+    assert sp[3, 0] == 0.0 and sp[3, 1] == 1.0 and sp[3, 2] == math.inf
+
+
+def test_bench_prints_one_json_object(capsys):
+    res = run_bench(cells=16, realizations=4, steps=5, threads=[1])
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == json.loads(json.dumps(res))
+    assert printed["cells"] == 16 and printed["realizations"] == 4 and printed["steps"] > 0
+    for key in ("ns_per_cell_step", "ns_per_cell_eq_rhs"):
+        assert set(printed[key]) == {"first_order", "second_order", "full"}
+        for variant in printed[key].values():
+            assert set(variant) == {"1"} and variant["1"] > 0
+    for key in ("compile_s", "cpu", "numba", "threading_layer"):
+        assert key in printed
+
+
+def test_warm_up_runs_the_configs_kernels():
+    cfg = load_config(ROOT / "configs" / "verification" / "hmx_air_compaction.yaml")
+    warm_up(cfg)  # compiles (or loads) the serial and the threaded entry points; must not raise
