@@ -187,6 +187,15 @@ def _dispatch(args, cfg):
         from .simulate import chunk_dataset
 
         _check_output(args.output)
+        if cfg.porosity is None:
+            raise BadInput("porosity: a Monte Carlo chunk needs a porosity block (got null)")
+        if not 0 <= args.sigma_index < len(cfg.porosity.sigma):
+            raise BadInput(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {args.sigma_index}")
+        if not 0 <= args.chunk < cfg.n_chunks():
+            raise BadInput(f"--chunk: expected 0..{cfg.n_chunks() - 1}, got {args.chunk}")
+        _progress(f"chunk sigma[{args.sigma_index}], chunk {args.chunk}: advancing "
+                  f"{len(cfg.chunk_realizations(args.chunk))} realizations, {cfg.grid.cells} cells to "
+                  f"t = {cfg.time.t_end:g} s")
         try:
             ds = chunk_dataset(cfg, args.sigma_index, args.chunk, threads=args.threads)
         except ValueError as e:

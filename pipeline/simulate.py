@@ -233,12 +233,6 @@ def _coords(x, t, T_ig):
     }
 
 
-def chunk_realizations(cfg, chunk: int) -> np.ndarray:
-    """Global realization indices of chunk ``chunk`` (0-based)."""
-    n, size = cfg.monte_carlo.realizations, cfg.monte_carlo.chunk_size
-    return np.arange(chunk * size, min(n, (chunk + 1) * size))
-
-
 def sample_fields(cfg, sigma_index: int, realizations) -> tuple[np.ndarray, np.ndarray]:
     """Initial alpha_s (nx, R) and rejection counts, seeded per (sigma_index, realization) (design.md 6)."""
     por = cfg.porosity
@@ -259,9 +253,9 @@ def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1, progress=None) -
         raise ValueError("porosity: a Monte Carlo chunk needs a porosity block (got null)")
     if not 0 <= sigma_index < len(cfg.porosity.sigma):
         raise ValueError(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {sigma_index}")
-    real = chunk_realizations(cfg, chunk)
-    if len(real) == 0:
-        raise ValueError(f"--chunk: expected 0..{cfg.n_chunks - 1}, got {chunk}")
+    if not 0 <= chunk < cfg.n_chunks():
+        raise ValueError(f"--chunk: expected 0..{cfg.n_chunks() - 1}, got {chunk}")
+    real = np.asarray(cfg.chunk_realizations(chunk))
     alpha0, rejections = sample_fields(cfg, sigma_index, real)
     out = _run(cfg, alpha0, threads, [f"{sigma_index}:{r}" for r in real])
     x = cell_centres(cfg)

@@ -132,9 +132,13 @@ def test_killed_chunk_job_leaves_no_file_and_rerun_is_bit_identical(tmp_path):
     """SIGKILL a run-chunk mid-run: nothing under the final name; the rerun equals an uninterrupted run."""
     out = tmp_path / "chunk.nc"
     args = [sys.executable, "-m", "pipeline.cli", "run-chunk", str(QUICK), "--sigma-index", "1", "--chunk", "0",
-            "-o", str(out), "-s", "monte_carlo.chunk_size=24", "-s", "grid.cells=200"]
-    proc = subprocess.Popen(args, stderr=subprocess.PIPE)
-    time.sleep(4.0)
+            "-o", str(out), "-s", "monte_carlo.chunk_size=24", "-s", "grid.cells=400"]
+    proc = subprocess.Popen(args, stderr=subprocess.PIPE, text=True)
+    # wait until the solver is advancing the batch (after compilation and sampling), then kill mid-run
+    for line in proc.stderr:
+        if "advancing" in line:
+            break
+    time.sleep(0.5)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not out.exists()

@@ -73,13 +73,16 @@ def test_quick_study_products(quick_study):
 
 
 def test_resume_recomputes_only_the_missing_chunk(quick_study, tmp_path):
-    """A lost chunk (a killed job leaves none under its final name) is the only one recomputed; products identical."""
+    """The state a run killed during the fan-out leaves (one chunk missing, no products yet): the same command
+    recomputes that chunk and what depends on it, leaves finished chunks alone, and gives identical products."""
     work = quick_study.parent.parent
     lost = quick_study / "sigma_1" / "chunk_0.nc"
     keep = quick_study / "sigma_0" / "chunk_0.nc"
     summary_before = xr.load_dataset(quick_study / "products" / "summary.nc")
     mtime_keep = keep.stat().st_mtime_ns
     lost.unlink()
+    shutil.rmtree(quick_study / "products")
+    shutil.rmtree(quick_study / "figures")
     r = _snakemake(work)
     assert r.returncode == 0, r.stderr[-3000:]
     assert keep.stat().st_mtime_ns == mtime_keep
