@@ -11,7 +11,7 @@ from numba import njit, prange
 
 from .configuration import configuration_constants, configuration_pressure_c
 from .eos import hugoniot_temperature, temperature
-from .flags import ALLOCATING, KERNEL
+from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, THIRD, arrhenius_rate, newton_step, pore_geometry,
                       radius_rate_factor, surface_setup)
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
@@ -30,6 +30,28 @@ def hotspot_buffers(nl):
     """Per-lane scratch of hotspot_step: HS_ROWS separate (nl,) arrays (rows HS_*)."""
     return (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+
+
+@njit(**INLINE)
+def accumulate_residence(j, T_ps, dt, mask, T_ig, time_above, run_above, longest_above):
+    """Exact per-step residence accumulators of cell ``j`` for every threshold (physics.md 6.4).
+
+    time_above += dt where T_ps > T_ig (the step's end value decides the step); run_above is the current
+    contiguous time above and longest_above its maximum, so a single hot passage and several separate ones
+    are told apart.  Lanes whose ``mask`` is False are left untouched.
+    """
+    for k in range(T_ig.shape[0]):
+        thr = T_ig[k]
+        for r in range(T_ps.shape[0]):
+            m = mask[r]
+            above = T_ps[r] > thr
+            ta = time_above[k, j, r]
+            ra = run_above[k, j, r]
+            la = longest_above[k, j, r]
+            ra_up = ra + dt[r]
+            time_above[k, j, r] = ta + dt[r] if (m and above) else ta
+            run_above[k, j, r] = (ra_up if above else 0.0) if m else ra
+            longest_above[k, j, r] = ra_up if (m and above and ra_up > la) else la
 
 
 @njit(**KERNEL)
@@ -135,18 +157,7 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
             T_ps[j, r] = t if m else T_ps[j, r]
             rate[j, r] = arrhenius_rate(t, Y[r], prm.Z, prm.T_act) if m else rate[j, r]
             T_ps_max[j, r] = t if (m and t > T_ps_max[j, r]) else T_ps_max[j, r]
-        for k in range(nt):
-            thr = T_ig[k]
-            for r in range(nl):
-                m = mask[r]
-                above = Tps[r] > thr
-                ta = time_above[k, j, r]
-                ra = run_above[k, j, r]
-                la = longest_above[k, j, r]
-                ra_up = ra + dt[r]
-                time_above[k, j, r] = ta + dt[r] if (m and above) else ta
-                run_above[k, j, r] = (ra_up if above else 0.0) if m else ra
-                longest_above[k, j, r] = ra_up if (m and above and ra_up > la) else la
+        accumulate_residence(j, Tps, dt, mask, T_ig, time_above, run_above, longest_above)
 
 
 @njit(**KERNEL)
