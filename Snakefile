@@ -64,6 +64,8 @@ rule reduce:
         f"{OUT}/products/sigma_{{s}}.nc",
     log:
         f"{OUT}/logs/reduce_s{{s}}.log",
+    benchmark:
+        f"{OUT}/benchmarks/reduce_s{{s}}.tsv"
     conda:
         ENV
     shell:

@@ -153,10 +153,13 @@ def _cores():
         return os.cpu_count()
 
 
-def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3) -> None:
-    """Compile every kernel that the runs of ``cfg`` need (serial and threaded entry points) on a tiny
-    problem with the config's own parameter types, so that the Numba cache is filled before a workflow
-    fans out."""
+def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3, threads: int = 1) -> None:
+    """Compile every kernel that the runs of ``cfg`` need on a tiny problem with the config's own parameter
+    types, so that the Numba cache is filled before a workflow fans out.
+
+    ``threads`` = 1 (the workflow's chunk jobs are single-threaded) compiles the serial entry point only;
+    > 1 also compiles the threaded one, which roughly doubles the cold compile time.
+    """
     from .simulate import FIELD_CODE, initial_state, solver_params
 
     prm = solver_params(cfg)
@@ -166,6 +169,6 @@ def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3) -> None:
     field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
     T_ig = np.asarray(cfg.analysis.T_ig, float)
     times = np.array([0.0, steps * prm.cfl * prm.dx / C_EST])
-    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
-        # block=1: the realizations form several work items, so threads > 1 compiles the threaded entry point
-        integrate(U.copy(), times, prm, field_ids, T_ig, threads=threads, block=1)
+    for n in sorted({1, min(threads, numba.config.NUMBA_NUM_THREADS)}):
+        # block=1: the realizations form several work items, so n > 1 compiles the threaded entry point
+        integrate(U.copy(), times, prm, field_ids, T_ig, threads=n, block=1)

@@ -67,6 +67,7 @@ def _parser():
     p = sub.add_parser("warmup", help="compile the Numba kernels once (the workflow runs it before the fan-out)")
     _add_config(p)
     p.add_argument("-o", "--output", help="touch this file when done")
+    p.add_argument("--threads", type=int, default=1, help="also compile the threaded entry point when > 1")
 
     p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
     p.add_argument("--cells", type=int, default=200)
@@ -148,7 +149,7 @@ def _dispatch(args, cfg):
     if args.verb == "warmup":
         from .bench import warm_up
 
-        warm_up(cfg)
+        warm_up(cfg, threads=args.threads)
         if args.output:
             _check_output(args.output)
             Path(args.output).write_text("numba kernels compiled\n")

@@ -121,4 +121,4 @@ def test_bench_prints_one_json_object(capsys):
 
 def test_warm_up_runs_the_configs_kernels():
     cfg = load_config(ROOT / "configs" / "verification" / "hmx_air_compaction.yaml")
-    warm_up(cfg)  # compiles (or loads) the serial and the threaded entry points; must not raise
+    warm_up(cfg, threads=2)  # compiles (or loads) the serial and the threaded entry points; must not raise
