@@ -197,6 +197,22 @@ def _diagnostics(cfg, out, dims):
     return v
 
 
+def _result_vars(cfg, out):
+    """Labelled fields, exact accumulators and diagnostics of a batch, dims led by ``realization``."""
+    data = {}
+    for q, name in enumerate(cfg.output.fields):
+        units, long = FIELD_META[name]
+        data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
+                      {"units": units, "long_name": long})
+    data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
+                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
+    data["longest_above"] = (("realization", "x", "T_ig"), np.transpose(out["longest_above"], (2, 1, 0)),
+                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"})
+    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T, {"units": "K", "long_name": "maximum of T_ps over all steps"})
+    data.update(_diagnostics(cfg, out, ("realization",)))
+    return data
+
+
 def deterministic_dataset(cfg, alpha_s=None, title="hotspots simulation", extra_attrs=None, threads=1):
     """One run with dims (x, t); ``alpha_s`` (nx,) optional initial field.  Raises NumericalFailure."""
     a = None if alpha_s is None else np.asarray(alpha_s, float)[:, None]
@@ -205,21 +221,9 @@ def deterministic_dataset(cfg, alpha_s=None, title="hotspots simulation", extra_
         code = int(out["status"][0])
         raise NumericalFailure(f"{S.STATUS_REASONS[code]} at cell {int(out['fail_cell'][0])}, "
                                f"t = {out['fail_time'][0]:.6e} s (status {code})")
-    x = cell_centres(cfg)
-    t = output_times(cfg)
-    data = {}
-    for q, name in enumerate(cfg.output.fields):
-        units, long = FIELD_META[name]
-        data[name] = (("x", "t"), out["frames"][q, :, :, 0].T, {"units": units, "long_name": long})
-    T_ig = np.asarray(cfg.analysis.T_ig, float)
-    data["time_above"] = (("x", "T_ig"), out["time_above"][:, :, 0].T,
-                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
-    data["longest_above"] = (("x", "T_ig"), out["longest_above"][:, :, 0].T,
-                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig"})
-    data["T_ps_max"] = (("x",), out["T_ps_max"][:, 0], {"units": "K", "long_name": "maximum of T_ps over all steps"})
-    for k, (dims, val, attrs) in _diagnostics(cfg, out, ("realization",)).items():
-        data[k] = ((), val[0], attrs)
-    ds = xr.Dataset(data, coords=_coords(x, t, T_ig), attrs=_attrs(cfg, title))
+    coords = _coords(cell_centres(cfg), output_times(cfg), np.asarray(cfg.analysis.T_ig, float))
+    ds = xr.Dataset(_result_vars(cfg, out), coords=coords, attrs=_attrs(cfg, title)).isel(realization=0)
+    ds = ds.transpose("x", "t", "T_ig", ...)
     ds.attrs["wall_time_s"] = out["wall_time"]
     ds.attrs.update(extra_attrs or {})
     return ds
@@ -247,7 +251,7 @@ def sample_fields(cfg, sigma_index: int, realizations) -> tuple[np.ndarray, np.n
     return fields, rejections
 
 
-def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1, progress=None) -> xr.Dataset:
+def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1) -> xr.Dataset:
     """One Monte Carlo chunk: realizations advanced together, dims (realization, x, t)."""
     if cfg.porosity is None:
         raise ValueError("porosity: a Monte Carlo chunk needs a porosity block (got null)")
@@ -261,19 +265,9 @@ def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1, progress=None) -
     x = cell_centres(cfg)
     t = output_times(cfg)
     T_ig = np.asarray(cfg.analysis.T_ig, float)
-    data = {}
-    for q, name in enumerate(cfg.output.fields):
-        units, long = FIELD_META[name]
-        data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
-                      {"units": units, "long_name": long})
+    data = _result_vars(cfg, out)
     data["alpha_s_initial"] = (("realization", "x"), alpha0.T, {"units": "1", "long_name": "initial solid volume fraction"})
-    data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
-                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
-    data["longest_above"] = (("realization", "x", "T_ig"), np.transpose(out["longest_above"], (2, 1, 0)),
-                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"})
-    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T, {"units": "K", "long_name": "maximum of T_ps over all steps"})
     data["rejections"] = (("realization",), rejections, {"units": "1", "long_name": "resampled out-of-bounds draws"})
-    data.update(_diagnostics(cfg, out, ("realization",)))
     coords = _coords(x, t, T_ig)
     coords["realization"] = ("realization", real, {"standard_name": "realization", "long_name": "realization index within its sigma", "units": "1"})
     coords["sigma"] = ((), cfg.porosity.sigma[sigma_index], {"units": "1", "long_name": "standard deviation of the initial alpha_s"})
