@@ -128,13 +128,6 @@ def main(argv=None):
     except BadInput as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except ValueError as e:
-        from .simulate import UnsupportedConfig
-
-        if not isinstance(e, UnsupportedConfig):
-            raise
-        print(f"config error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -146,6 +139,10 @@ def _dispatch(args, cfg):
     if args.verb == "check-config":
         sys.stdout.write(cfg.to_yaml())
         return 0
+    if args.verb in ("simulate", "run-chunk", "warmup"):
+        from .simulate import solver_params
+
+        solver_params(cfg)  # unsupported options are reported before any work starts
     if args.verb == "warmup":
         from .bench import warm_up
 
@@ -154,10 +151,6 @@ def _dispatch(args, cfg):
             _check_output(args.output)
             Path(args.output).write_text("numba kernels compiled\n")
         return 0
-    if args.verb in ("simulate", "run-chunk", "warmup"):
-        from .simulate import solver_params
-
-        solver_params(cfg)  # unsupported options are reported before any work starts
     if args.verb == "simulate":
         from .simulate import deterministic_dataset, sample_fields
 

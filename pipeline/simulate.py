@@ -18,6 +18,7 @@ from solver.integrate import TRACKED, integrate
 from solver.params import Params
 
 from . import __version__
+from .config import ConfigError
 from .fields import realization_rng, sample_porosity
 
 FIELD_META = {
@@ -37,18 +38,14 @@ class NumericalFailure(RuntimeError):
     """A deterministic run left the admissible set (exit code 3 at the CLI)."""
 
 
-class UnsupportedConfig(ValueError):
-    """A valid config asking for something this version does not implement (exit code 2)."""
-
-
 IMPLEMENTED_FLOWS = ("kapila",)
 
 
 def solver_params(cfg) -> Params:
     """Flat solver parameters from a Config."""
     if cfg.model.flow not in IMPLEMENTED_FLOWS:
-        raise UnsupportedConfig(f"model.flow: {cfg.model.flow!r} is not implemented yet (available: "
-                                f"{', '.join(IMPLEMENTED_FLOWS)}); F1/F2 are planned (physics.md 1.2, 1.3)")
+        raise ConfigError(f"model.flow: {cfg.model.flow!r} is not implemented yet (available: "
+                          f"{', '.join(IMPLEMENTED_FLOWS)}); F1/F2 are planned (physics.md 1.2, 1.3)")
     m = cfg.materials
     ce = cfg.configuration_energy
     ref_p, ref_rho = reference_state(cfg)
