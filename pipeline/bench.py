@@ -20,26 +20,18 @@ import os
 import platform
 import sys
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
 
 from solver import flags
 from solver import state as S
-from solver.initial import conserved_state
 from solver.integrate import integrate
 from solver.params import Params
 
-# the paper problem (physics.md 11), SI units
-PAPER = dict(
-    g1=5.5, pi1=3.1139e9, cv1=1212.1, rho_s=1903.0,  # HMX
-    g2=1.4, pi2=0.0, cv2=718.0, rho_g=1.1606,  # air
-    length=0.016, v_piston=60.0, p0=1.0e5,
-    alpha_mean=0.8, alpha_sigma=0.03, alpha_bounds=(0.55, 0.99),
-    A_B=3.0e4, m_B=1.01, n_B=1.4, a0_B=0.5,
-    conductivity=0.4538, n_prof=5.0, R_g0=7.0e-6, Z=5.0e19, T_act=2.65e4,
-    T_ig=(600.0, 650.0, 700.0, 750.0),
-)
+PAPER_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
+BENCH_SIGMA = 0.03  # the middle of the paper's sweep
 # the benchmark fixes the step count through t_end = steps * cfl dx / C_EST (the bed's frozen sound speed
 # is about 3000 m/s; the actual step count is measured and used)
 C_EST = 3000.0
@@ -47,28 +39,34 @@ VARIANTS = {"first_order": (1, 0), "second_order": (2, 0), "full": (2, 1)}  # na
 FIELDS = (S.F_ALPHA_S, S.F_P, S.F_T_PS, S.F_RATE)
 
 
+def paper_config(cells: int, order: int = 2, realizations: int = 1, seed: int = 1):
+    """The paper study (configs/paper.yaml) on ``cells`` cells at sigma = BENCH_SIGMA: the benchmark problem."""
+    from .config import load_config
+
+    return load_config(PAPER_CONFIG, [f"grid.cells={cells}", f"model.order={order}",
+                                      f"model.cfl={0.5 if order == 2 else 0.8}", f"porosity.sigma=[{BENCH_SIGMA}]",
+                                      f"monte_carlo.realizations={realizations}", f"monte_carlo.seed={seed}"])
+
+
 def paper_params(cells: int, order: int = 2, hotspot: int = 1) -> Params:
-    """Solver parameters of the paper problem on ``cells`` cells (MUSCL + SSP-RK2 CFL 0.5, Euler CFL 0.8)."""
-    P = PAPER
-    return Params(
-        g1=P["g1"], pi1=P["pi1"], cv1=P["cv1"], g2=P["g2"], pi2=P["pi2"], cv2=P["cv2"],
-        dx=P["length"] / cells, cfl=0.5 if order == 2 else 0.8, order=order, limiter=S.LIMITER_CODES["minmod"],
-        star=S.STAR_CODES["isentrope"], bc_left=S.BC_PISTON, v_left=P["v_piston"], bc_right=S.BC_WALL,
-        v_right=0.0, hotspot=hotspot, A_B=P["A_B"], m_B=P["m_B"], n_B=P["n_B"], a0_B=P["a0_B"],
-        conductivity=P["conductivity"], n_prof=P["n_prof"], p_ref=P["p0"], rho_s_ref=P["rho_s"],
-        Z=P["Z"], T_act=P["T_act"], prefactor=S.PREFACTOR_CODES["gas_mass_fraction"],
-    )
+    """Solver parameters of the paper problem (MUSCL + SSP-RK2 at CFL 0.5, or Euler at 0.8); hotspot 0/1."""
+    from .simulate import solver_params
+
+    return solver_params(paper_config(cells, order))._replace(hotspot=hotspot)
 
 
 def paper_state(prm: Params, cells: int, realizations: int, seed: int = 1) -> np.ndarray:
-    """Initial conserved state: alpha_s = 0.8 + N(0, 0.03^2) white noise, clipped to the bounds (the
-    workflow resamples instead; clipping is enough for timing), at rest at 1 bar."""
-    P = PAPER
-    rng = np.random.default_rng(seed)
-    a = np.clip(P["alpha_mean"] + P["alpha_sigma"] * rng.standard_normal((cells, realizations)),
-                *P["alpha_bounds"])
-    n_pores = (1.0 - P["alpha_mean"]) / (4.0 / 3.0 * math.pi * P["R_g0"] ** 3)
-    return conserved_state(a, P["rho_s"], P["rho_g"], 0.0, P["p0"], n_pores, prm)
+    """Initial conserved state of ``realizations`` random beds of the paper study (white noise, resampled)."""
+    from .simulate import initial_state, sample_fields
+
+    cfg = paper_config(cells, prm.order, realizations, seed)
+    alpha, _ = sample_fields(cfg, 0, range(realizations))
+    return initial_state(cfg, prm, alpha)
+
+
+def paper_thresholds() -> np.ndarray:
+    """T_ig of the paper study (K): the residence-time accumulators the full model updates."""
+    return np.asarray(paper_config(16).analysis.T_ig, float)
 
 
 def _cpu_model() -> str:
@@ -84,7 +82,7 @@ def _cpu_model() -> str:
 
 def _time_variant(prm, U0, times, threads, repeats):
     """Best wall time of ``repeats`` runs and the total number of (realization) steps taken."""
-    T_ig = np.asarray(PAPER["T_ig"])
+    T_ig = paper_thresholds()
     best = math.inf
     steps = 0
     for _ in range(repeats):
@@ -120,7 +118,7 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
         for n in sorted(set(threads)):
             # block=1 so that two realizations already take the threaded entry point when n > 1
             integrate(U0[:, :, : min(2, realizations)].copy(), np.array([0.0, 3 * t_end / steps]), prm, FIELDS,
-                      np.asarray(PAPER["T_ig"]), threads=n, block=1)
+                      paper_thresholds(), threads=n, block=1)
         compile_s += time.perf_counter() - t0
         per_step, per_rhs = {}, {}
         for n in threads:

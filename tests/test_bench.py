@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.bench import PAPER, paper_params, paper_state, run_bench, warm_up
+from pipeline.bench import paper_params, paper_state, paper_thresholds, run_bench, warm_up
 from pipeline.config import load_config
 from solver import state as S
 from solver.integrate import integrate
@@ -19,7 +19,7 @@ OUTPUTS = ("frames", "time_above", "longest_above", "T_ps_max", "E_hs_max", "sta
 
 def _batch(U, idx, prm, times, **kw):
     out = integrate(np.ascontiguousarray(U[:, :, idx]), times, prm, list(range(len(S.FIELD_NAMES))),
-                    PAPER["T_ig"], **kw)
+                    paper_thresholds(), **kw)
     return out
 
 
