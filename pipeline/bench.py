@@ -80,9 +80,8 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def _time_variant(prm, U0, times, threads, repeats):
+def _time_variant(prm, U0, times, T_ig, threads, repeats):
     """Best wall time of ``repeats`` runs and the total number of (realization) steps taken."""
-    T_ig = paper_thresholds()
     best = math.inf
     steps = 0
     for _ in range(repeats):
@@ -108,6 +107,7 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
               "ns_per_cell_step": {}, "ns_per_cell_eq_rhs": {}, "compile_s": None}
     compile_s = 0.0
     steps_taken = {}
+    T_ig = paper_thresholds()
     for name, (order, hotspot) in VARIANTS.items():
         prm = paper_params(cells, order, hotspot)
         U0 = paper_state(prm, cells, realizations)
@@ -118,11 +118,11 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
         for n in sorted(set(threads)):
             # block=1 so that two realizations already take the threaded entry point when n > 1
             integrate(U0[:, :, : min(2, realizations)].copy(), np.array([0.0, 3 * t_end / steps]), prm, FIELDS,
-                      paper_thresholds(), threads=n, block=1)
+                      T_ig, threads=n, block=1)
         compile_s += time.perf_counter() - t0
         per_step, per_rhs = {}, {}
         for n in threads:
-            wall, total_steps = _time_variant(prm, U0, times, n, repeats)
+            wall, total_steps = _time_variant(prm, U0, times, T_ig, n, repeats)
             per_step[str(n)] = 1e9 * wall / (cells * total_steps)
             per_rhs[str(n)] = 1e9 * wall / (cells * S.NVAR * total_steps * order)
         steps_taken[name] = total_steps / realizations

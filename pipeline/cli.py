@@ -25,6 +25,26 @@ def _add_config(p, overrides=True):
                        help="override a config key (repeatable), e.g. -s grid.cells=400")
 
 
+def _thread_list(text):
+    try:
+        values = [int(t) for t in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers >= 1, got {text!r}") from None
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers >= 1, got {text!r}")
+    return values
+
+
+def _positive_int(text):
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return v
+
+
 def _parser():
     ap = argparse.ArgumentParser(prog="hotspots", description="Hot-spot statistics of granular compaction waves "
                                  "(Kapila five-equation model, pore-surface temperature, Monte Carlo).")
@@ -70,10 +90,10 @@ def _parser():
     p.add_argument("--threads", type=int, default=1, help="also compile the threaded entry point when > 1")
 
     p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
-    p.add_argument("--cells", type=int, default=200)
-    p.add_argument("--realizations", type=int, default=64)
-    p.add_argument("--steps", type=int, default=200, help="time steps per measurement")
-    p.add_argument("--threads", default="1,2", help="comma-separated thread counts")
+    p.add_argument("--cells", type=_positive_int, default=200)
+    p.add_argument("--realizations", type=_positive_int, default=64)
+    p.add_argument("--steps", type=_positive_int, default=200, help="time steps per measurement")
+    p.add_argument("--threads", type=_thread_list, default=[1, 2], help="comma-separated thread counts")
     return ap
 
 
@@ -117,7 +137,7 @@ def main(argv=None):
         if args.verb == "bench":
             from .bench import run_bench
 
-            run_bench(args.cells, args.realizations, args.steps, [int(t) for t in args.threads.split(",")])
+            run_bench(args.cells, args.realizations, args.steps, args.threads)
             return 0
         cfg = load_config(args.config, args.overrides)
         return _dispatch(args, cfg)
@@ -131,6 +151,11 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # anything else: one line and exit 1; HOTSPOTS_DEBUG=1 shows the traceback
+        if os.environ.get("HOTSPOTS_DEBUG"):
+            raise
+        print(f"internal error: {type(e).__name__}: {e} (set HOTSPOTS_DEBUG=1 for the traceback)", file=sys.stderr)
+        return 1
 
 
 def _dispatch(args, cfg):
@@ -178,15 +203,13 @@ def _dispatch(args, cfg):
         _progress(f"wrote {args.output} ({int(ds['steps'])} steps, {ds.attrs['wall_time_s']:.2f} s)")
         return 0
     if args.verb == "run-chunk":
-        from .simulate import chunk_dataset
+        from .simulate import check_chunk_arguments, chunk_dataset
 
         _check_output(args.output)
-        if cfg.porosity is None:
-            raise BadInput("porosity: a Monte Carlo chunk needs a porosity block (got null)")
-        if not 0 <= args.sigma_index < len(cfg.porosity.sigma):
-            raise BadInput(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {args.sigma_index}")
-        if not 0 <= args.chunk < cfg.n_chunks():
-            raise BadInput(f"--chunk: expected 0..{cfg.n_chunks() - 1}, got {args.chunk}")
+        try:
+            check_chunk_arguments(cfg, args.sigma_index, args.chunk)
+        except ValueError as e:
+            raise BadInput(str(e)) from None
         _progress(f"chunk sigma[{args.sigma_index}], chunk {args.chunk}: advancing "
                   f"{len(cfg.chunk_realizations(args.chunk))} realizations, {cfg.grid.cells} cells to "
                   f"t = {cfg.time.t_end:g} s")
@@ -200,9 +223,14 @@ def _dispatch(args, cfg):
                   f"{ds.sizes['realization']} realizations, {n_fail} failed, {ds.attrs['wall_time_s']:.1f} s "
                   f"-> {args.output}")
         return 0
+    if args.verb in ("reduce", "summarize"):
+        if cfg.porosity is None:
+            raise BadInput("porosity: products need a Monte Carlo study (porosity is null)")
     if args.verb == "reduce":
         from .reduce import reduce_sigma
 
+        if not 0 <= args.sigma_index < len(cfg.porosity.sigma):
+            raise BadInput(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {args.sigma_index}")
         _check_inputs(args.chunks)
         _check_output(args.output)
         return reduce_sigma(cfg, args.sigma_index, args.chunks, args.output)

@@ -32,6 +32,8 @@ DROP_CELLS = 2  # cells beside the piston left out of pooled statistics (the pis
 PROBE_OFFSETS = np.arange(-2, 3)
 QUANTILES = np.array([0.5, 0.9, 0.99])
 REQUIRED_FIELDS = ("alpha_s", "T_ps", "rate")
+REQUIRED_VARS = ("status", "time_above", "longest_above", "T_ps_max", "E_hs_max", "alpha_s_initial", "rejections",
+                 "sigma")
 EXIT_NUMERICAL = 3
 
 
@@ -67,9 +69,9 @@ def front_position(alpha, x, level, start=DROP_CELLS):
 
 
 def front_levels(mean_alpha_th, alpha_init):
-    """Initial and compacted alpha_s and their midpoint, from the ensemble-mean profile at t_h."""
+    """Compacted alpha_s (the maximum of the ensemble mean at t_h) and the front level halfway to it."""
     compacted = float(np.nanmax(mean_alpha_th[DROP_CELLS:]))
-    return alpha_init, compacted, 0.5 * (alpha_init + compacted)
+    return compacted, 0.5 * (alpha_init + compacted)
 
 
 def _kde_block(samples, prefix, grid_dim, T_ig):
@@ -82,7 +84,7 @@ def _kde_block(samples, prefix, grid_dim, T_ig):
     lo, hi = stats.wilson_interval(k, np.full_like(k, n))
     grid = stats.kde_grid(x, 100)
     h = stats.ksdensity_bandwidth(x) if n else np.nan
-    pdf, cdf = stats.kde_pdf_cdf(x, grid, h if n else None) if n else (np.full(100, np.nan),) * 2
+    pdf, cdf = stats.kde_pdf_cdf(x, grid, h) if n else (np.full(100, np.nan),) * 2
     if n and h > 0:
         _, cdf_T = stats.kde_pdf_cdf(x, np.asarray(T_ig, float), h)
     else:
@@ -146,6 +148,9 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     if missing:
         raise ReductionError(f"output.fields: the products need {', '.join(REQUIRED_FIELDS)}; "
                              f"the chunk files lack {', '.join(missing)}")
+    missing = [v for v in REQUIRED_VARS if v not in ds.variables]
+    if missing:
+        raise ReductionError(f"these are not hotspots chunk files: {', '.join(missing)} missing")
     sig = cfg.porosity.sigma[sigma_index]
     if not np.isclose(float(ds.sigma), sig):
         raise ReductionError(f"chunk files hold sigma = {float(ds.sigma):g}, config sigma[{sigma_index}] = {sig:g}")
@@ -160,7 +165,10 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     ok_idx = np.where(status == 0)[0]
     n_ok = ok_idx.size
     n_failed = n_total - n_ok
+    # one Dask chunk along realization, in float64: the sums then run in realization order whatever the
+    # chunk files were, so the products' bits do not depend on monte_carlo.chunk_size
     d = ds.isel(realization=ok_idx)
+    d = d.assign({v: d[v].astype("float64") for v in d.data_vars if d[v].dtype.kind == "f"}).chunk({"realization": -1})
     Tda = xr.DataArray(T_ig, dims="T_ig", coords={"T_ig": ds.T_ig})
     with dask.config.set(scheduler="synchronous"):
         mean_T, mean_rate, mean_alpha, n_above, T_st, rate_st, ta, la, tmax, ehs, a0 = dask.compute(
@@ -185,7 +193,7 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     }
     # probe time: the saved frame at or just below analysis.probe.t
     k_h = int(np.searchsorted(t, cfg.analysis.probe.t * (1 + 1e-9), side="right") - 1)
-    a_init, a_comp, level = front_levels(mean_alpha.values[:, k_h], cfg.porosity.mean)
+    a_comp, level = front_levels(mean_alpha.values[:, k_h], cfg.porosity.mean)
     x_front = front_position(mean_alpha.values[:, k_h], x, level)
     if cfg.analysis.probe.x == "auto":
         if not np.isfinite(x_front):
@@ -308,9 +316,15 @@ def summarize(cfg, files, output) -> int:
     """CLI entry of ``hotspots summarize``: stack the scalar and per-threshold products along sigma."""
     parts = []
     for f in files:
-        with xr.open_dataset(f) as p:
-            keep = [v for v in p.data_vars if not (set(p[v].dims) & SUMMARY_EXCLUDE_DIMS)]
-            parts.append(p[keep].load())
+        try:
+            with xr.open_dataset(f) as p:
+                if "sigma_index" not in p.variables:
+                    raise ValueError("not a hotspots product (no sigma_index)")
+                keep = [v for v in p.data_vars if not (set(p[v].dims) & SUMMARY_EXCLUDE_DIMS)]
+                parts.append(p[keep].load())
+        except (OSError, ValueError) as e:
+            print(f"error: {f}: cannot read a product: {e}", file=sys.stderr)
+            return 2
     parts.sort(key=lambda p: int(p.sigma_index))
     idx = [int(p.sigma_index) for p in parts]
     if idx != list(range(len(cfg.porosity.sigma))):

@@ -248,14 +248,19 @@ def sample_fields(cfg, sigma_index: int, realizations) -> tuple[np.ndarray, np.n
     return fields, rejections
 
 
-def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1) -> xr.Dataset:
-    """One Monte Carlo chunk: realizations advanced together, dims (realization, x, t)."""
+def check_chunk_arguments(cfg, sigma_index: int, chunk: int) -> None:
+    """ValueError (one line naming the argument) unless (sigma_index, chunk) exists in the study."""
     if cfg.porosity is None:
         raise ValueError("porosity: a Monte Carlo chunk needs a porosity block (got null)")
     if not 0 <= sigma_index < len(cfg.porosity.sigma):
         raise ValueError(f"--sigma-index: expected 0..{len(cfg.porosity.sigma) - 1}, got {sigma_index}")
     if not 0 <= chunk < cfg.n_chunks():
         raise ValueError(f"--chunk: expected 0..{cfg.n_chunks() - 1}, got {chunk}")
+
+
+def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1) -> xr.Dataset:
+    """One Monte Carlo chunk: realizations advanced together, dims (realization, x, t)."""
+    check_chunk_arguments(cfg, sigma_index, chunk)
     real = np.asarray(cfg.chunk_realizations(chunk))
     alpha0, rejections = sample_fields(cfg, sigma_index, real)
     out = _run(cfg, alpha0, threads, [f"{sigma_index}:{r}" for r in real])

@@ -10,7 +10,8 @@ import pytest
 import xarray as xr
 
 from pipeline.config import load_config
-from pipeline.simulate import chunk_dataset
+from pipeline.reduce import reduce_sigma
+from pipeline.simulate import chunk_dataset, write_netcdf
 from pipeline.workflow import FIGURES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,13 +93,26 @@ def test_resume_recomputes_only_the_missing_chunk(quick_study, tmp_path):
         np.testing.assert_array_equal(summary_before[v].values, summary_after[v].values, err_msg=v)
 
 
-def test_chunk_size_does_not_change_any_realization():
-    """Chunk sizes 7 and 25: identical values for every realization (seeds per (sigma, realization))."""
+def test_chunk_size_does_not_change_any_realization_or_product(tmp_path):
+    """Chunk sizes 7 and 25: identical values for every realization (seeds per (sigma, realization)) and
+    bit-identical per-sigma products."""
     sets = ["monte_carlo.realizations=25", "grid.cells=60", "time.t_end=12.0e-6", "time.output_interval=2.0e-6",
             "analysis.probe.t=6.0e-6"]
-    big = chunk_dataset(load_config(QUICK, sets + ["monte_carlo.chunk_size=25"]), 1, 0)
-    cfg7 = load_config(QUICK, sets + ["monte_carlo.chunk_size=7"])
-    small = xr.concat([chunk_dataset(cfg7, 1, c) for c in range(cfg7.n_chunks())], dim="realization")
+    products = []
+    for size in (25, 7):
+        cfg = load_config(QUICK, sets + [f"monte_carlo.chunk_size={size}"])
+        files = []
+        for c in range(cfg.n_chunks()):
+            files.append(tmp_path / f"size{size}_chunk{c}.nc")
+            write_netcdf(chunk_dataset(cfg, 1, c), files[-1])
+        products.append(tmp_path / f"product_{size}.nc")
+        assert reduce_sigma(cfg, 1, files, products[-1]) == 0
+        if size == 25:
+            big = xr.load_dataset(files[0])
+    small = xr.concat([xr.load_dataset(tmp_path / f"size7_chunk{c}.nc") for c in range(4)], dim="realization")
     for v in ("alpha_s", "p", "T_ps", "rate", "time_above", "longest_above", "T_ps_max", "status", "steps",
               "alpha_s_initial", "rejections"):
         np.testing.assert_array_equal(big[v].values, small[v].values, err_msg=v)
+    a, b = xr.load_dataset(products[0]), xr.load_dataset(products[1])
+    for v in a.data_vars:
+        np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
