@@ -29,18 +29,6 @@ NEWTON_RTOL = 1e-10  # Newton stops when its step is below NEWTON_RTOL * R
 
 
 @njit(**INLINE)
-def pore_radius(alpha_g, n_pores):
-    """R_g = (3 alpha_g/(4 pi N_g))^(1/3) (physics.md 5.1)."""
-    return cbrt(3.0 * alpha_g / (FOUR_PI * n_pores))
-
-
-@njit(**INLINE)
-def shell_radius(n_pores):
-    """R_e = (3/(4 pi N_g))^(1/3) (physics.md 5.1)."""
-    return cbrt(3.0 / (FOUR_PI * n_pores))
-
-
-@njit(**INLINE)
 def pore_geometry(alpha_g, n_pores):
     """(R_g, R_e, V3) of physics.md 5.1 from one logarithm of the shell volume.
 
@@ -72,23 +60,6 @@ def radius_rate_factor(a, p, g1, pi1, g2, pi2):
     zs = g1 * (p + pi1)
     zg = g2 * (p + pi2)
     return zs / ((1.0 - a) * zs + a * zg)
-
-
-@njit(**INLINE)
-def compaction_speed(R, div_u, K, alpha_g):
-    """Rdot = max(0, -D R_g/Dt), D ln R_g/Dt = (d_x u/3)(1 - K/alpha_g) (physics.md 5.2).
-
-    Heating only under compaction: re-expansion gives Rdot = 0 (physics.md 5.4, code defect 4).
-    """
-    # D ln alpha_g/Dt = -K d_x u/alpha_g (alpha_g = 1 - alpha_s) and D ln N_g/Dt = -d_x u
-    dlnR = div_u * THIRD * (1.0 - K / alpha_g)
-    return max(0.0, -R * dlnR)
-
-
-@njit(**INLINE)
-def hotspot_heating(beta_s, Rdot, R, n_pores):
-    """Heat conducted through the pore walls per unit mixture volume and time: beta_s Rdot 4 pi R^2 N_g (5.5)."""
-    return beta_s * Rdot * FOUR_PI * R * R * n_pores
 
 
 @njit(**INLINE)

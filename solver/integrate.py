@@ -12,8 +12,8 @@ from numba import njit, prange
 from .configuration import configuration_constants, configuration_pressure_c
 from .eos import hugoniot_temperature, temperature
 from .flags import ALLOCATING, INLINE, KERNEL
-from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, THIRD, arrhenius_rate, newton_step, pore_geometry,
-                      radius_rate_factor, surface_setup)
+from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD, arrhenius_rate, newton_step,
+                      pore_geometry, radius_rate_factor, surface_setup)
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
 from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
                     NVAR, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
@@ -56,7 +56,7 @@ def accumulate_residence(j, T_ps, dt, mask, T_ig, time_above, run_above, longest
 
 @njit(**KERNEL)
 def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, longest_above, T_ps_max,
-                 E_hs_max, hs, prm):
+                 E_hs_max, hs, smax, prm):
     """Pore-surface temperature, rate and exact residence-time accumulators after one full step.
 
     T_c on the solid Hugoniot (physics.md 5.3); Rdot from the stage-averaged face divergence (5.2);
@@ -70,8 +70,8 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
     nx = W[W_A].shape[0] - 2 * NG
     nl = W[W_A].shape[1]
-    nt = T_ig.shape[0]
     inv_lam_n = 1.0 / (prm.conductivity * prm.n_prof)
+    noise = ROUNDOFF_COMPRESSION / prm.dx
     n_prof = prm.n_prof
     hot = prm.hotspot == 1
     g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
@@ -114,7 +114,10 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
                 # Rdot = -R (d_x u/3)(1 - K/alpha_g), positive exactly under compaction (physics.md 5.2)
                 d = div[j, r]
                 rd = -R[r] * d * THIRD * radius_rate_factor(a, W[W_P][c, r], g1, pi1, g2, pi2)
-                rd = rd if d < 0.0 else 0.0
+                # the same compaction test as the E_hs source (scheme._update_cell): round-off jumps are not
+                # compaction (hotspot.ROUNDOFF_COMPRESSION), so the flux condition and the energy constraint
+                # of physics.md 5.5 see one source
+                rd = rd if d < -noise * smax[r] else 0.0
                 Rdot[r] = rd
                 n_rdot += 1 if rd > 0.0 else 0
             if n_rdot > 0:
@@ -271,7 +274,7 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             totals0[q, b0 + r] = tot[q, r]
     relax_all(Ua, Wa, smax, mask, st, fc, ft, t, sk, fcode, fcell, prm)
     fill_ghosts(Wa, prm)
-    hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, prm)  # dt = 0
+    hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)  # dt = 0
     record_frame(frames, 0, field_ids, Wa, T_ps, rate, st, prm, b0, n)
     for kf in range(1, times.shape[0]):
         target = times[kf]
@@ -298,13 +301,13 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                 stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b, True,
                       bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
                 Ua, Uc = Uc, Ua
-                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, prm)
+                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)
             else:
                 stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a, False,
                       bflux, 1.0, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
                 Ua, Ub = Ub, Ua
                 Wa, Wb = Wb, Wa
-                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, prm)
+                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)
             for r in range(nl):
                 if mask[r]:
                     t[r] = target if land[r] else t[r] + dt[r]

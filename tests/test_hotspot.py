@@ -141,3 +141,31 @@ def test_compaction_wave_surface_temperature_bounds(compaction):
     i_cell = i_peak - 40
     k_pass = int(np.argmax(T[i_cell, :]))
     assert T[i_cell, k] < T[i_cell, k_pass]
+
+
+def test_closed_form_rewrites_of_the_pore_model():
+    """The solver's division-free forms equal the textbook expressions of physics.md 5.1, 5.2, 5.5."""
+    from solver.hotspot import compaction_coefficient, compaction_heating, pore_geometry, radius_rate_factor
+
+    rng = np.random.default_rng(5)
+    g1, pi1, g2, pi2 = 5.5, 3.1139e9, 1.4, 0.0
+    for _ in range(200):
+        a = rng.uniform(0.55, 0.99)
+        p = 10 ** rng.uniform(5, 9)
+        rs, rg = 1903.0 * rng.uniform(1, 1.05), 1.16 * rng.uniform(1, 8)
+        n_pores = 10 ** rng.uniform(13, 15)
+        ag = 1 - a
+        # K from eq. (1e) with rho_k c_k^2 = g_k (p + pi_k)
+        zs, zg = g1 * (p + pi1), g2 * (p + pi2)
+        K = (zg - zs) / (zs / a + zg / ag)
+        assert compaction_coefficient(a, rs, rg, p, g1, pi1, g2, pi2) == pytest.approx(K, rel=1e-13)
+        assert radius_rate_factor(a, p, g1, pi1, g2, pi2) == pytest.approx(1 - K / ag, rel=1e-12)
+        R, Re, V3 = pore_geometry(ag, n_pores)
+        assert R == pytest.approx((3 * ag / (4 * math.pi * n_pores)) ** (1 / 3), rel=1e-13)
+        assert Re == pytest.approx((3 / (4 * math.pi * n_pores)) ** (1 / 3), rel=1e-13)
+        assert V3 == pytest.approx(Re ** 3 - R ** 3, rel=1e-11)
+        beta, div = rng.uniform(1e5, 1e7), -10 ** rng.uniform(2, 5)
+        Rdot = -R * div / 3 * (1 - K / ag)
+        assert compaction_heating(beta, div, a, p, g1, pi1, g2, pi2) == pytest.approx(
+            beta * Rdot * 4 * math.pi * R ** 2 * n_pores, rel=1e-11)
+        assert compaction_heating(beta, -div, a, p, g1, pi1, g2, pi2) == 0.0  # re-expansion heats nothing
