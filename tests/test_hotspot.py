@@ -169,3 +169,53 @@ def test_closed_form_rewrites_of_the_pore_model():
         assert compaction_heating(beta, div, a, p, g1, pi1, g2, pi2) == pytest.approx(
             beta * Rdot * 4 * math.pi * R ** 2 * n_pores, rel=1e-11)
         assert compaction_heating(beta, -div, a, p, g1, pi1, g2, pi2) == 0.0  # re-expansion heats nothing
+
+
+def test_lane_kernel_matches_the_scalar_model():
+    """hotspot_step (the lane-wise kernel the time loop runs) gives the T_ps and rate of the scalar model of
+    physics.md 5.3-5.6 and 6.1, lane by lane, on random compacting, expanding and unheated states."""
+    from pathlib import Path
+
+    from pipeline.config import load_config
+    from pipeline.simulate import solver_params
+    from solver import state as S
+    from solver.configuration import configuration_pressure
+    from solver.hotspot import ROUNDOFF_COMPRESSION, pore_geometry, radius_rate_factor
+    from solver.integrate import hotspot_buffers, hotspot_step
+    from solver.scheme import primitive_buffers
+
+    prm = solver_params(load_config(Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"))
+    rng = np.random.default_rng(8)
+    nx, nl = 6, 11
+    W = primitive_buffers(nx + 2 * S.NG, nl)
+    inner = slice(S.NG, S.NG + nx)
+    W[S.W_A][inner] = rng.uniform(0.6, 0.98, (nx, nl))
+    W[S.W_RS][inner] = 1903.0 * rng.uniform(1.0, 1.01, (nx, nl))
+    W[S.W_RG][inner] = 1.16 * rng.uniform(1.0, 8.0, (nx, nl))
+    W[S.W_P][inner] = 10 ** rng.uniform(5, 7.6, (nx, nl))
+    W[S.W_NG][inner] = 1.392e14 / 1500.0 * rng.uniform(0.9, 1.1, (nx, nl))
+    W[S.W_EHS][inner] = np.where(rng.random((nx, nl)) < 0.2, 0.0, 10 ** rng.uniform(0, 3.5, (nx, nl)))
+    div = -10 ** rng.uniform(2, 6, (nx, nl)) * np.where(rng.random((nx, nl)) < 0.3, -1.0, 1.0)
+    smax = np.full(nl, 3000.0)
+    T_ig = np.array([600.0, 650.0])
+    T_ps, rate = np.zeros((nx, nl)), np.zeros((nx, nl))
+    acc = [np.zeros((2, nx, nl)) for _ in range(3)]
+    hotspot_step(W, div, np.zeros(nl), np.ones(nl, dtype=np.bool_), T_ps, rate, T_ig, acc[0], acc[1], acc[2],
+                 np.zeros((nx, nl)), np.zeros(nl), hotspot_buffers(nl), smax, prm)
+    excess = T_ps - T_core(W[S.W_P][inner])
+    # every branch is exercised: no heat (T_ps = T_c), filled shells and thin layers, mild to strong excess
+    assert (np.abs(excess) < 1e-9).any() and (excess > 1.0).sum() >= 10 and excess.max() > 10.0
+    for j in range(nx):
+        for r in range(nl):
+            a, rs, rg, p = (W[k][S.NG + j, r] for k in (S.W_A, S.W_RS, S.W_RG, S.W_P))
+            rho = a * rs + (1 - a) * rg
+            T_c = T_core(p)
+            R, Re, _ = pore_geometry(1 - a, rho * W[S.W_NG][S.NG + j, r])
+            d = div[j, r]
+            compacting = d < -ROUNDOFF_COMPRESSION / prm.dx * smax[r]
+            Rdot = -R * d / 3 * radius_rate_factor(a, p, 5.5, 3.1139e9, 1.4, 0.0) if compacting else 0.0
+            A_h = configuration_pressure(a, rs, 3.0e4, 1.01, 1.4, 0.5) * Rdot / (0.4538 * 5.0)
+            expected, _ = pore_surface_temperature(T_c, W[S.W_EHS][S.NG + j, r] / 1212.1, A_h, R, Re, 5.0)
+            assert T_ps[j, r] == pytest.approx(expected, rel=1e-11), (j, r)
+            Y_g = (1 - a) * rg / rho
+            assert rate[j, r] == pytest.approx(Y_g * 5e19 * math.exp(-2.65e4 / expected), rel=1e-10)
