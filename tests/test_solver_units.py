@@ -141,3 +141,22 @@ def test_solver_imports_only_numerics():
             else:
                 continue
             assert set(names) <= allowed, (f.name, names)
+
+
+def test_cfl_step_uses_the_frozen_sound_speed():
+    """A bed at rest: every step is cfl dx / c_f with c_f^2 = Y_s c_s^2 + Y_g c_g^2 (physics.md 1.1, 4.4),
+    2999.8 m/s for HMX-air at alpha_s = 0.8 and 1 bar; 10.5 steps' worth of time takes exactly 11 steps."""
+    from reference.jump import Phase, frozen_speed
+    from solver.riemann import frozen_sound_speed
+
+    cfg = load_config(ROOT / "configs" / "verification" / "hmx_air_compaction.yaml",
+                      ["boundary.left.type=wall", "boundary.left.velocity=0.0", "grid.cells=20"])
+    prm = solver_params(cfg)
+    c_f = frozen_sound_speed(0.8, 1903.0, 1.1606, 1e5, prm.g1, prm.pi1, prm.g2, prm.pi2)
+    ref = frozen_speed([Phase(5.5, 3.1139e9, 1903.0, 0.8), Phase(1.4, 0.0, 1.1606, 0.2)], 1e5)
+    assert c_f == pytest.approx(ref, rel=1e-12) and c_f == pytest.approx(2999.8, abs=0.05)
+    U = conserved_state(np.full((20, 1), 0.8), 1903.0, 1.1606, 0.0, 1e5, 1e14, prm)
+    dt = prm.cfl * prm.dx / c_f
+    for n, t_end in ((11, 10.5 * dt), (10, 10.0 * dt * (1 - 1e-12))):
+        out = integrate(U.copy(), np.array([0.0, t_end]), prm, [S.F_P], [600.0])
+        assert out["steps"][0] == n
