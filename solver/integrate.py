@@ -209,7 +209,12 @@ def _totals(U, out, dx):
             out[q, r] = s * dx
 
 
-@njit(**ALLOCATING)
+# inline='always' inlines the block loop's body into integrate_block at the Numba IR level, before any
+# LLVM work.  Numba re-optimizes and re-generates the machine code of every callee (stage, hotspot_step,
+# ...) in each caller's module, so each level of calls between the entry point and the kernels costs a
+# full compile of the kernels again (measured: ~5 s of the cold compile).  This function has no lane loop
+# of its own to vectorise, so it loses nothing by being inlined.
+@njit(inline="always", **ALLOCATING)
 def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                    frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
                    steps, skips, totals0, totals1, boundary_flux):
@@ -296,14 +301,14 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                 break
             if second:
                 # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
-                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a, False,
+                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
                       bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
-                stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b, True,
+                stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
                       bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
                 Ua, Uc = Uc, Ua
                 hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)
             else:
-                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a, False,
+                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
                       bflux, 1.0, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
                 Ua, Ub = Ub, Ua
                 Wa, Wb = Wb, Wa

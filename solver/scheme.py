@@ -281,7 +281,7 @@ def _rk(u0, u, rate, dt, w0, w1, first):
 
 @njit(**KERNEL)
 def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips, div_prev,
-          div_out, average_div, bflux, bw, F, S, WL, WR, heat, dv, fcode, fcell, smx, prm):
+          div_out, bflux, bw, F, S, WL, WR, heat, dv, fcode, fcell, smx, prm):
     """One explicit stage Uo = w0 U0 + (1 - w0) (U + dt L(U)), relaxed, with primitives Wo.
 
     ``w0`` = 0 is the Euler step and the first SSP-RK2 stage, 0.5 the second (Heun) stage.  L(U) is the
@@ -296,8 +296,8 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     Lanes with ``mask`` False copy U into Uo and Wi into Wo.  A lane whose relaxed state is inadmissible
     is failed (status, cell, time; ``mask`` cleared) and, as in a sequential sweep, its cells from the
     failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
-    face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or (``average_div``) its average with
-    ``div_prev``; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
+    face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
+    ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
     F (NFLUX rows of (2, lanes): this and the previous face), S (NPRIM rows of (2, lanes): slopes),
     WL, WR, heat, dv, fcode, fcell, smx are per-lane scratch.
     """
@@ -308,6 +308,9 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     hugoniot = prm.star == 1
     hot = prm.hotspot == 1
     first = w0 == 0.0
+    # the stage-averaged divergence of the Heun stage (a run-time flag: a literal True/False argument
+    # would make Numba compile the whole stage twice)
+    average_div = not first
     w1 = 1.0 - w0
     g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
     for r in range(nl):
