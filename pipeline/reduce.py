@@ -42,10 +42,14 @@ class ReductionError(ValueError):
 
 
 def open_chunks(files) -> xr.Dataset:
-    """Open the chunk files of one sigma as one lazy (Dask) dataset along ``realization``."""
+    """Open the chunk files of one sigma as one lazy (Dask) dataset along ``realization``.
+
+    One Dask chunk per file: the files are chunked on disk by single realizations, and Dask chunks that
+    small (600 per variable) made the reduction twice as slow through task overhead alone (measured).
+    """
     ds = xr.open_mfdataset(sorted(str(f) for f in files), combine="nested", concat_dim="realization",
                            data_vars="minimal", coords="minimal", compat="override", engine="netcdf4",
-                           parallel=False)
+                           parallel=False, chunks={"realization": -1})
     return ds.sortby("realization")
 
 
@@ -171,12 +175,15 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     d = d.assign({v: d[v].astype("float64") for v in d.data_vars if d[v].dtype.kind == "f"}).chunk({"realization": -1})
     Tda = xr.DataArray(T_ig, dims="T_ig", coords={"T_ig": ds.T_ig})
     with dask.config.set(scheduler="synchronous"):
+        # skipna=False: the realizations left are finite by their status (the solver's guards), so the
+        # NaN-skipping means (a copy of every array) are not needed; a NaN would show, not vanish
         mean_T, mean_rate, mean_alpha, n_above, T_st, rate_st, ta, la, tmax, ehs, a0 = dask.compute(
-            d.T_ps.mean("realization").transpose("x", "t"), d.rate.mean("realization").transpose("x", "t"),
-            d.alpha_s.mean("realization").transpose("x", "t"),
+            d.T_ps.mean("realization", skipna=False).transpose("x", "t"),
+            d.rate.mean("realization", skipna=False).transpose("x", "t"),
+            d.alpha_s.mean("realization", skipna=False).transpose("x", "t"),
             (d.T_ps > Tda).sum("realization").transpose("T_ig", "x", "t"),
-            d.T_ps.isel(x=slice(DROP_CELLS, None)).mean(("x", "t")),
-            d.rate.isel(x=slice(DROP_CELLS, None)).mean(("x", "t")),
+            d.T_ps.isel(x=slice(DROP_CELLS, None)).mean(("x", "t"), skipna=False),
+            d.rate.isel(x=slice(DROP_CELLS, None)).mean(("x", "t"), skipna=False),
             d.time_above.transpose("realization", "x", "T_ig"), d.longest_above.transpose("realization", "x", "T_ig"),
             d.T_ps_max.transpose("realization", "x"), d.E_hs_max, d.alpha_s_initial)
     t = ds.t.values
