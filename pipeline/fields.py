@@ -16,8 +16,6 @@ import math
 import numbers
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 __all__ = ["FIELD_TYPES", "MAX_ATTEMPTS", "realization_rng", "sample_porosity"]
 
@@ -92,6 +90,8 @@ def _gaussian_cholesky(cells: int, dx: float, correlation_length: float) -> np.n
     lag = r[:, None] - r[None, :]
     corr = np.exp(-((lag / correlation_length) ** 2))
     corr[np.diag_indices(cells)] += _CHOLESKY_JITTER
+    import scipy.linalg  # imported where needed: scipy.linalg/.signal cost ~1 s of every chunk job's start
+
     try:
         factor = scipy.linalg.cholesky(corr, lower=True, check_finite=False)
     except np.linalg.LinAlgError as exc:  # pragma: no cover - needs correlation_length >> cells*dx
@@ -115,6 +115,8 @@ def _draw_field(rng, field_type, cells, dx, mean, sigma, correlation_length):
         phi = math.exp(-dx / correlation_length)
         innovations = sigma * math.sqrt(1.0 - phi * phi) * xi
         innovations[0] = sigma * xi[0]
+        import scipy.signal
+
         return mean + scipy.signal.lfilter([1.0], [1.0, -phi], innovations)
     factor = _gaussian_cholesky(cells, float(dx), float(correlation_length))
     return mean + sigma * (factor @ xi)
