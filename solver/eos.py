@@ -6,7 +6,7 @@ the lane loops of scheme.py and integrate.py, so they are branch-free (selects) 
 from numba import njit
 
 from .flags import INLINE
-from .vmath import pow_pos
+from .vmath import exp, log
 
 
 @njit(**INLINE)
@@ -58,7 +58,13 @@ def isentrope_pressure(p, ratio, gamma, p_inf):
     ratio^g is evaluated as exp(g ln ratio) by the vectorisable vmath kernels (within ~1 ulp here, where
     ratio is close to 1), not by the C library's pow.
     """
-    return (p + p_inf) * pow_pos(ratio, gamma) - p_inf
+    return isentrope_pressure_log(p, log(ratio), gamma, p_inf)
+
+
+@njit(**INLINE)
+def isentrope_pressure_log(p, log_ratio, gamma, p_inf):
+    """``isentrope_pressure`` from ln(rho*/rho): both phases of an HLLC star state share one logarithm."""
+    return (p + p_inf) * exp(gamma * log_ratio) - p_inf
 
 
 @njit(**INLINE)
@@ -69,6 +75,12 @@ def hugoniot_pressure(p, ratio, gamma, p_inf):
     Hugoniot is undefined (physics.md 4.2).  Both branches are evaluated and one is selected, which keeps
     the lane loops branch-free.
     """
+    return hugoniot_pressure_log(p, ratio, log(ratio), gamma, p_inf)
+
+
+@njit(**INLINE)
+def hugoniot_pressure_log(p, ratio, log_ratio, gamma, p_inf):
+    """``hugoniot_pressure`` with ln(ratio) given (for the isentrope fallback)."""
     den = (gamma + 1.0) - (gamma - 1.0) * ratio
     hug = (p + p_inf) * ((gamma + 1.0) * ratio - (gamma - 1.0)) / den - p_inf
-    return isentrope_pressure(p, ratio, gamma, p_inf) if den <= 0.05 * (gamma + 1.0) else hug
+    return isentrope_pressure_log(p, log_ratio, gamma, p_inf) if den <= 0.05 * (gamma + 1.0) else hug

@@ -36,9 +36,15 @@ def pore_geometry(alpha_g, n_pores):
     the shell volume factor V3 = R_e^3 - R_g^3 = (1 - alpha_g) q exactly (no cancellation).  The radii are
     within ~10 ulp (|ln q|/3 ~ 12 amplifies the rounding of ln q), far below any physical tolerance.
     """
+    return pore_geometry_log(alpha_g, log(alpha_g), n_pores)
+
+
+@njit(**INLINE)
+def pore_geometry_log(alpha_g, log_alpha_g, n_pores):
+    """``pore_geometry`` with ln(alpha_g) given (shared with the configuration pressure)."""
     q = 3.0 / (FOUR_PI * n_pores)
     lq = log(q)
-    return exp((lq + log(alpha_g)) * THIRD), exp(lq * THIRD), (1.0 - alpha_g) * q
+    return exp((lq + log_alpha_g) * THIRD), exp(lq * THIRD), (1.0 - alpha_g) * q
 
 
 @njit(**INLINE)

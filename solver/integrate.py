@@ -9,11 +9,12 @@ batch it is in (block width, lane position, thread count).
 import numpy as np
 from numba import njit, prange
 
-from .configuration import configuration_constants, configuration_pressure_c
+from .configuration import clipped_log_one_minus, configuration_constants, configuration_pressure_log
 from .eos import hugoniot_temperature, temperature
 from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD, arrhenius_rate, newton_step,
-                      pore_geometry, radius_rate_factor, surface_setup)
+                      pore_geometry_log, radius_rate_factor, surface_setup)
+from .vmath import log
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
 from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
                     NVAR, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
@@ -56,7 +57,7 @@ def accumulate_residence(j, T_ps, dt, mask, T_ig, time_above, run_above, longest
 
 @njit(**KERNEL)
 def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, longest_above, T_ps_max,
-                 E_hs_max, hs, smax, prm):
+                 E_hs_max, hs, smax, beta_cache, beta_ok, prm):
     """Pore-surface temperature, rate and exact residence-time accumulators after one full step.
 
     T_c on the solid Hugoniot (physics.md 5.3); Rdot from the stage-averaged face divergence (5.2);
@@ -65,7 +66,9 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
     time_above += dt where T_ps > T_ig and the longest contiguous interval is tracked per
     (threshold, cell, realization).  Only lanes with ``mask`` True change.  ``hs`` (HS_ROWS arrays of lanes) is
     scratch.  The radii, Rdot, beta_s and Newton passes run only for cells where some lane needs them
-    (E_hs > 0, compaction): skipping a pass changes no lane's value.
+    (E_hs > 0, compaction): skipping a pass changes no lane's value.  beta_s of the cells where it was
+    computed is left in ``beta_cache`` (flagged in ``beta_ok``) for the first stage of the next step, which
+    starts from these primitives (scheme.stage).
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
     nx = W[W_A].shape[0] - 2 * NG
@@ -104,13 +107,19 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
             if hot:
                 E_hs_max[r] = e_hs if (mask[r] and e_hs > E_hs_max[r]) else E_hs_max[r]
                 n_hot += 1 if e_hs > 0.0 else 0
+        beta_ok[j] = 1 if n_hot > 0 else 0
         if n_hot > 0:
-            n_rdot = 0
             for r in range(nl):
                 a = W[W_A][c, r]
                 ag = 1.0 - a
-                n_pores = (a * W[W_RS][c, r] + ag * W[W_RG][c, r]) * W[W_NG][c, r]
-                R[r], Re[r], V3[r] = pore_geometry(ag, n_pores)
+                rs = W[W_RS][c, r]
+                n_pores = (a * rs + ag * W[W_RG][c, r]) * W[W_NG][c, r]
+                # one logarithm of alpha_g serves the pore radius and the configuration pressure
+                log_ag = log(ag)
+                R[r], Re[r], V3[r] = pore_geometry_log(ag, log_ag, n_pores)
+                s, ls = clipped_log_one_minus(a, log_ag)
+                beta = configuration_pressure_log(a, rs, s, ls, prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0)
+                beta_cache[j, r] = beta
                 # Rdot = -R (d_x u/3)(1 - K/alpha_g), positive exactly under compaction (physics.md 5.2)
                 d = div[j, r]
                 rd = -R[r] * d * THIRD * radius_rate_factor(a, W[W_P][c, r], g1, pi1, g2, pi2)
@@ -119,15 +128,7 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
                 # of physics.md 5.5 see one source
                 rd = rd if d < -noise * smax[r] else 0.0
                 Rdot[r] = rd
-                n_rdot += 1 if rd > 0.0 else 0
-            if n_rdot > 0:
-                for r in range(nl):
-                    beta = configuration_pressure_c(W[W_A][c, r], W[W_RS][c, r], prm.A_B, prm.m_B, prm.n_B,
-                                                    prm.a0_B, g0, dg0)
-                    A_h[r] = beta * Rdot[r] * inv_lam_n if Rdot[r] > 0.0 else 0.0
-            else:
-                for r in range(nl):
-                    A_h[r] = 0.0
+                A_h[r] = beta * rd * inv_lam_n if rd > 0.0 else 0.0
             n_newton = 0
             for r in range(nl):
                 e_hs = W[W_EHS][c, r]
@@ -242,6 +243,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     fcell = np.zeros(nl, dtype=np.int64)
     smx = np.zeros(nl)
     hs = hotspot_buffers(nl)
+    beta_c = np.zeros((nx, nl))
+    beta_ok = np.zeros(nx, dtype=np.int8)
     div_a = np.zeros((nx, nl))
     div_b = np.zeros((nx, nl))
     T_ps = np.zeros((nx, nl))
@@ -279,7 +282,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             totals0[q, b0 + r] = tot[q, r]
     relax_all(Ua, Wa, smax, mask, st, fc, ft, t, sk, fcode, fcell, prm)
     fill_ghosts(Wa, prm)
-    hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)  # dt = 0
+    hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c, beta_ok,
+                 prm)  # dt = 0
     record_frame(frames, 0, field_ids, Wa, T_ps, rate, st, prm, b0, n)
     for kf in range(1, times.shape[0]):
         target = times[kf]
@@ -302,17 +306,19 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             if second:
                 # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
                 stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
-                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
+                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
-                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
+                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Uc = Uc, Ua
-                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)
+                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c,
+                             beta_ok, prm)
             else:
                 stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
-                      bflux, 1.0, F, S, WL, WR, heat, dvs, fcode, fcell, smx, prm)
+                      bflux, 1.0, F, S, WL, WR, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Ub = Ub, Ua
                 Wa, Wb = Wb, Wa
-                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, prm)
+                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c,
+                             beta_ok, prm)
             for r in range(nl):
                 if mask[r]:
                     t[r] = target if land[r] else t[r] + dt[r]

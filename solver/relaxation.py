@@ -13,15 +13,24 @@ from .flags import INLINE
 
 @njit(**INLINE)
 def relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2):
-    """Equilibrium pressure of the relaxation quadratic (physics.md 4.3).
+    """Equilibrium pressure of the relaxation quadratic (physics.md 4.3) from the phase pressures p_k.
 
     Returns the unique root with p > -min(pi_k); NaN if the discriminant is negative.
     """
-    b1 = p1 + g1 * pi1
-    b2 = p2 + g2 * pi2
+    return relaxed_pressure_e(a1, a1 * (p1 + g1 * pi1), a2, a2 * (p2 + g2 * pi2), g1, pi1, g2, pi2)
+
+
+@njit(**INLINE)
+def relaxed_pressure_e(a1, e1, a2, e2, g1, pi1, g2, pi2):
+    """``relaxed_pressure`` from e_k = alpha_k b_k = (g_k - 1) alpha_k rho_k e_k, the phase energies.
+
+    The time loop has the phase energies, not the pressures: with a_k b_k = (g_k - 1) a_k rho_k e_k the
+    coefficients need no division by alpha_k, and b_k = p_k + g_k pi_k is never formed (so the
+    cancellation in p_k = b_k - g_k pi_k, p_inf/p ~ 3e4 in the bed, does not enter).
+    """
     qa = a1 * g2 * (g1 - 1.0) + a2 * g1 * (g2 - 1.0) - g1 * g2
-    qb = a1 * g2 * ((g1 - 1.0) * pi2 + b1) + a2 * g1 * ((g2 - 1.0) * pi1 + b2) - g1 * g2 * (pi1 + pi2)
-    qc = a1 * g2 * b1 * pi2 + a2 * g1 * b2 * pi1 - g1 * g2 * pi1 * pi2
+    qb = g2 * (a1 * (g1 - 1.0) * pi2 + e1) + g1 * (a2 * (g2 - 1.0) * pi1 + e2) - g1 * g2 * (pi1 + pi2)
+    qc = g2 * e1 * pi2 + g1 * e2 * pi1 - g1 * g2 * pi1 * pi2
     disc = qb * qb - 4.0 * qa * qc
     sq = math.sqrt(disc)  # NaN when disc < 0, caught below
     # the two algebraically equal forms avoid cancellation for either sign of qb (qa < 0); selecting

@@ -8,7 +8,8 @@ import math
 
 from numba import njit
 
-from .eos import hugoniot_pressure, isentrope_pressure
+from .eos import hugoniot_pressure_log, isentrope_pressure_log
+from .vmath import log
 from .flags import INLINE
 
 
@@ -21,16 +22,18 @@ def frozen_sound_speed(a, rs, rg, p, g1, pi1, g2, pi2):
 
 
 @njit(**INLINE)
-def _star_phase_energy(a, p, ratio, g, pi, hugoniot):
+def _star_phase_energy(a, p, ratio, log_ratio, g, pi, hugoniot):
     """alpha_k rho_k* e_k* of one phase in a star region, rho_k*/rho_k = ratio (physics.md 4.2).
+
+    ``log_ratio`` = ln(ratio), shared by the two phases (one logarithm per face instead of two).
 
     ``hugoniot`` is a compile-time constant at every call site (the caller is specialised per star option),
     so only one phase curve is evaluated.
     """
     if hugoniot:
-        ps = hugoniot_pressure(p, ratio, g, pi)
+        ps = hugoniot_pressure_log(p, ratio, log_ratio, g, pi)
     else:
-        ps = isentrope_pressure(p, ratio, g, pi)
+        ps = isentrope_pressure_log(p, log_ratio, g, pi)
     # rho* e* = (p* + g pi)/(g-1) per unit phase volume, times the (unchanged) volume fraction; the
     # loop-invariant 1/(g-1) is hoisted out of the lane loop (no division per face)
     return a * (ps + g * pi) * (1.0 / (g - 1.0))
@@ -83,11 +86,20 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
 
     sL = min(uL - cL, uR - cR)
     sR = max(uL + cL, uR + cR)
-    sM = (pR - pL + rho_L * uL * (sL - uL) - rho_R * uR * (sR - uR)) / (rho_L * (sL - uL) - rho_R * (sR - uR))
-    sM = s_fixed if fixed else sM
+    # contact speed S_M = num/den (Toro 10.37) and 1/(S_K - S_M) from one division: den < 0 (S_L < u_L and
+    # S_R > u_R), so the side of the contact is the sign of num, known before dividing, and with
+    # S_K - S_M = (S_K den - num)/den one reciprocal Z = 1/(den (S_K den - num)) gives both
+    num = pR - pL + rho_L * uL * (sL - uL) - rho_R * uR * (sR - uR)
+    den = rho_L * (sL - uL) - rho_R * (sR - uR)
+    num = s_fixed * den if fixed else num
+    left = (s_fixed >= 0.0) if fixed else (num <= 0.0)
+    S = sL if left else sR
+    SdM = S * den - num
+    Z = 1.0 / (den * SdM)
+    sM = s_fixed if fixed else num * SdM * Z
+    inv_SsM = den * den * Z
 
     # upwind side of the contact
-    left = sM >= 0.0
     a = aL if left else aR
     ars = ars_L if left else ars_R
     arg = arg_L if left else arg_R
@@ -97,18 +109,17 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     rE = rE_L if left else rE_R
     ares = ares_L if left else ares_R
     areg = areg_L if left else areg_R
-    S = sL if left else sR
     ng = ngL if left else ngR
     eh = ehL if left else ehR
 
     # star region on the upwind side of the contact: F* = F + S (U* - U)
     star = (sL < 0.0) if left else (sR > 0.0)
-    inv_SsM = 1.0 / (S - sM)
     ratio = (S - u) * inv_SsM
     p_star = p + rho * (u - S) * (u - sM)
     rE_star = ((S - u) * rE - p * u + p_star * sM) * inv_SsM
-    es = _star_phase_energy(a, p, ratio, g1, pi1, hugoniot)
-    eg = _star_phase_energy(1.0 - a, p, ratio, g2, pi2, hugoniot)
+    log_ratio = log(ratio)
+    es = _star_phase_energy(a, p, ratio, log_ratio, g1, pi1, hugoniot)
+    eg = _star_phase_energy(1.0 - a, p, ratio, log_ratio, g2, pi2, hugoniot)
 
     # physical flux of the upwind side, or the star flux
     f_ars = ars * ratio * sM if star else ars * u

@@ -24,7 +24,7 @@ from numba import njit
 from .configuration import configuration_constants, configuration_pressure_c
 from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
-from .relaxation import mixture_pressure, relaxed_fraction, relaxed_pressure
+from .relaxation import relaxed_pressure_e
 from .riemann import hllc_flux
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
                     FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG,
@@ -55,42 +55,62 @@ def relax_cell(a1, ars, arg, mom, ene, ares, areg, g1, pi1, g2, pi2):
 
     Returns
     -------
-    (code, alpha_s, p, ares, areg, u, rho_s, rho_g, 1/rho, c_f, skip): ``code`` is OK or the first failed check
-    (non-finite state, alpha_s or partial densities out of range, inadmissible relaxed pressure, relaxed
-    alpha_s out of range), in that order.
+    (code, alpha_s, p, ares, areg, u, rho_s, rho_g, 1/rho, 1/(alpha_s rho_s), c_f, skip): ``code`` is OK or
+    the first failed check (non-finite state, alpha_s or partial densities out of range, inadmissible
+    relaxed pressure, relaxed alpha_s out of range), in that order.
+
+    Notes
+    -----
+    Divisions are the slowest vector instructions (~16 cycles per 8 lanes), so the cell takes three:
+    the root of the quadratic; Q = 1/(D_1 D_m rho), whose products with the other two factors give
+    1/D_1 (the relaxed fraction alpha_1 = N_1/D_1), 1/D_m (the mixture pressure, written over the common
+    denominator D_1) and 1/rho; and V = 1/(alpha_1 alpha_2 alpha_1 rho_1), which gives both phase densities
+    and 1/(alpha_s rho_s).  The products stay far inside the double range (~1e23 in the HMX bed).
     """
     finite = (math.isfinite(a1) and math.isfinite(ares) and math.isfinite(areg) and math.isfinite(mom)
               and math.isfinite(ene))
     fractions_ok = a1 > 0.0 and a1 < 1.0 and ars > 0.0 and arg > 0.0
     a2 = 1.0 - a1
-    # divisions are the slowest vector instructions: one reciprocal serves both phases (p_k, rho_k) and
-    # one serves u, n_g and the sound speed
-    inv_a12 = 1.0 / (a1 * a2)
-    p1 = (g1 - 1.0) * ares * (a2 * inv_a12) - g1 * pi1
-    p2 = (g2 - 1.0) * areg * (a1 * inv_a12) - g2 * pi2
-    pr = relaxed_pressure(a1, p1, a2, p2, g1, pi1, g2, pi2)
+    ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals, hoisted out of the lane loops
+    ig2 = 1.0 / (g2 - 1.0)
+    # a_k b_k = (g_k - 1) a_k rho_k e_k, b_k = p_k + g_k pi_k (relaxation.relaxed_pressure_e)
+    e1 = (g1 - 1.0) * ares
+    e2 = (g2 - 1.0) * areg
+    pr = relaxed_pressure_e(a1, e1, a2, e2, g1, pi1, g2, pi2)
     pressure_ok = pr + pi1 > 0.0 and pr + pi2 > 0.0  # also catches NaN
-    a1n = relaxed_fraction(a1, p1, pr, g1, pi1)
+    # relaxed fraction a1n = N1/D1 (relaxation.relaxed_fraction with a1 b1 = e1) and the mixture pressure
+    # p = [rho e - sum a_k K_k]/[sum a_k/(g_k - 1)], K_k = g_k pi_k/(g_k - 1) (relaxation.mixture_pressure),
+    # with a1n = N1/D1 and a2n = 1 - a1n: p = [D1 (rho e - K2) - N1 (K1 - K2)]/[D1 ig2 + N1 (ig1 - ig2)]
+    N1 = (g1 - 1.0) * a1 * pr + e1
+    D1 = g1 * (pr + pi1)
+    K1 = g1 * pi1 * ig1
+    K2 = g2 * pi2 * ig2
+    Dm = D1 * ig2 + N1 * (ig1 - ig2)
+    rho = ars + arg
+    Q = 1.0 / (D1 * Dm * rho)
+    inv_rho = D1 * Dm * Q
+    a1n = N1 * (Dm * rho * Q)
     relaxed_ok = a1n > 0.0 and a1n < 1.0
     code = OK if relaxed_ok else FAIL_ALPHA
     code = code if pressure_ok else FAIL_PRESSURE
     code = code if fractions_ok else FAIL_ALPHA
     code = code if finite else FAIL_NAN
     a2n = 1.0 - a1n
-    rho = ars + arg
-    inv_rho = 1.0 / rho
     u = mom * inv_rho
-    pm = mixture_pressure(a1n, ene - 0.5 * mom * u, g1, pi1, g2, pi2)
+    rho_e = ene - 0.5 * mom * u
+    pm = (D1 * (rho_e - K2) - N1 * (K1 - K2)) * (D1 * rho * Q)
     reset = pm + pi1 > 0.0 and pm + pi2 > 0.0
     p = pm if reset else pr
-    ares_n = a1n * (p + g1 * pi1) * (1.0 / (g1 - 1.0))  # invariant reciprocal, hoisted out of the loop
-    areg_n = a2n * (p + g2 * pi2) * (1.0 / (g2 - 1.0))
-    inv_a12n = 1.0 / (a1n * a2n)
-    rs = ars * (a2n * inv_a12n)
-    rg = arg * (a1n * inv_a12n)
+    ares_n = a1n * (p + g1 * pi1) * ig1
+    areg_n = a2n * (p + g2 * pi2) * ig2
+    a12n = a1n * a2n
+    V = 1.0 / (a12n * ars)
+    rs = ars * (a2n * (ars * V))  # ars/a1n
+    rg = arg * (a1n * (ars * V))  # arg/a2n
+    inv_ars = a12n * V
     # frozen sound speed c_f^2 = sum a_k g_k (p + pi_k)/rho (riemann.frozen_sound_speed), rho = sum a_k rho_k
     cf = math.sqrt((a1n * g1 * (p + pi1) + a2n * g2 * (p + pi2)) * inv_rho)
-    return code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, cf, not reset
+    return code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, not reset
 
 
 @njit(**KERNEL)
@@ -112,7 +132,7 @@ def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, f
         for r in range(nl):
             ars = U[ARS][i, r]
             arg = U[ARG][i, r]
-            code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, cf, skip = relax_cell(
+            code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell(
                 U[A_S][i, r], ars, arg, U[MOM][i, r], U[ENE][i, r], U[ARES][i, r], U[AREG][i, r],
                 g1, pi1, g2, pi2)
             prev = fcode[r]
@@ -130,7 +150,7 @@ def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, f
             W[W_U][i, r] = u if ok else W[W_U][i, r]
             W[W_P][i, r] = p if ok else W[W_P][i, r]
             W[W_NG][i, r] = U[NGP][i, r] * inv_rho if ok else W[W_NG][i, r]
-            W[W_EHS][i, r] = U[EHS][i, r] / ars if ok else W[W_EHS][i, r]
+            W[W_EHS][i, r] = U[EHS][i, r] * inv_ars if ok else W[W_EHS][i, r]
             s = abs(u) + cf
             smax[r] = s if (ok and s > smax[r]) else smax[r]
     for r in range(nl):
@@ -281,7 +301,7 @@ def _rk(u0, u, rate, dt, w0, w1, first):
 
 @njit(**KERNEL)
 def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips, div_prev,
-          div_out, bflux, bw, F, S, WL, WR, heat, dv, fcode, fcell, smx, prm):
+          div_out, bflux, bw, F, S, WL, WR, heat, dv, fcode, fcell, smx, beta_cache, beta_ok, prm):
     """One explicit stage Uo = w0 U0 + (1 - w0) (U + dt L(U)), relaxed, with primitives Wo.
 
     ``w0`` = 0 is the Euler step and the first SSP-RK2 stage, 0.5 the second (Heun) stage.  L(U) is the
@@ -299,7 +319,9 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
     ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
     F (NFLUX rows of (2, lanes): this and the previous face), S (NPRIM rows of (2, lanes): slopes),
-    WL, WR, heat, dv, fcode, fcell, smx are per-lane scratch.
+    WL, WR, heat, dv, fcode, fcell, smx are per-lane scratch.  ``beta_cache`` (x, lanes) holds beta_s of
+    the primitives ``Wi`` in the cells j where ``beta_ok[j]`` is set (by ``integrate.hotspot_step``); only
+    the first stage of a step, whose ``Wi`` those are, reads it.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
     nx = U[A_S].shape[0] - 2 * NG
@@ -347,7 +369,7 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
             j = f - 1
             _update_cell(U0, U, Uo, Wi, Wo, j + NG, j, 1 - cur, cur, w0, w1, first, dt, mask, skips,
                          div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
-                         prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2)
+                         prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok)
     for r in range(nl):
         if mask[r]:
             smax[r] = smx[r]
@@ -360,7 +382,7 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
 @njit(**INLINE)
 def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out,
                  average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0,
-                 g1, pi1, g2, pi2):
+                 g1, pi1, g2, pi2, beta_cache, beta_ok):
     """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right)."""
     nl = dt.shape[0]
     us = F[F_USTAR]
@@ -371,7 +393,14 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         dv[r] = d
         div_out[j, r] = 0.5 * (div_prev[j, r] + d) if average_div else d
         n_compressed += 1 if d < -noise * smax[r] else 0
-    if hot and n_compressed > 0:
+    if hot and n_compressed > 0 and first and beta_ok[j] != 0:
+        # the first stage's primitives are the ones integrate.hotspot_step saw at the end of the previous
+        # step, which left beta_s of this cell in beta_cache: the same bits, without two logarithms and
+        # two exponentials per lane
+        for r in range(nl):
+            h = compaction_heating(beta_cache[j, r], dv[r], Wi[W_A][c, r], Wi[W_P][c, r], g1, pi1, g2, pi2)
+            heat[r] = h if dv[r] < -noise * smax[r] else 0.0
+    elif hot and n_compressed > 0:
         # pore-wall heating only under compaction (physics.md 5.4, 5.5) that is not round-off
         # (hotspot.ROUNDOFF_COMPRESSION); the pass is skipped when no lane compresses
         for r in range(nl):
@@ -407,7 +436,7 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         n_ng = _rk(U0[NGP][c, r], U[NGP][c, r], L_ng, dtr, w0, w1, first)
         n_ehs = _rk(U0[EHS][c, r], U[EHS][c, r], L_ehs, dtr, w0, w1, first)
         # relaxation (physics.md 4.3)
-        code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, cf, skip = relax_cell(
+        code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell(
             n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, g1, pi1, g2, pi2)
         m = mask[r]
         prev = fcode[r]
@@ -431,7 +460,7 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         Wo[W_U][c, r] = u if ok else Wi[W_U][c, r]
         Wo[W_P][c, r] = pn if ok else Wi[W_P][c, r]
         Wo[W_NG][c, r] = n_ng * inv_rho if ok else Wi[W_NG][c, r]
-        Wo[W_EHS][c, r] = n_ehs / n_ars if ok else Wi[W_EHS][c, r]
+        Wo[W_EHS][c, r] = n_ehs * inv_ars if ok else Wi[W_EHS][c, r]
         s = abs(u) + cf
         smx[r] = s if (ok and s > smx[r]) else smx[r]
 

@@ -179,7 +179,7 @@ def test_lane_kernel_matches_the_scalar_model():
     from pipeline.config import load_config
     from pipeline.simulate import solver_params
     from solver import state as S
-    from solver.configuration import configuration_pressure
+    from solver.configuration import configuration_constants, configuration_pressure, configuration_pressure_c
     from solver.hotspot import ROUNDOFF_COMPRESSION, pore_geometry, radius_rate_factor
     from solver.integrate import hotspot_buffers, hotspot_step
     from solver.scheme import primitive_buffers
@@ -195,13 +195,24 @@ def test_lane_kernel_matches_the_scalar_model():
     W[S.W_P][inner] = 10 ** rng.uniform(5, 7.6, (nx, nl))
     W[S.W_NG][inner] = 1.392e14 / 1500.0 * rng.uniform(0.9, 1.1, (nx, nl))
     W[S.W_EHS][inner] = np.where(rng.random((nx, nl)) < 0.2, 0.0, 10 ** rng.uniform(0, 3.5, (nx, nl)))
+    W[S.W_EHS][S.NG + 1] = 0.0  # a cell without heat in any lane (the closure's passes are skipped there)
     div = -10 ** rng.uniform(2, 6, (nx, nl)) * np.where(rng.random((nx, nl)) < 0.3, -1.0, 1.0)
     smax = np.full(nl, 3000.0)
     T_ig = np.array([600.0, 650.0])
     T_ps, rate = np.zeros((nx, nl)), np.zeros((nx, nl))
     acc = [np.zeros((2, nx, nl)) for _ in range(3)]
+    beta_cache, beta_ok = np.full((nx, nl), np.nan), np.full(nx, 7, dtype=np.int8)
     hotspot_step(W, div, np.zeros(nl), np.ones(nl, dtype=np.bool_), T_ps, rate, T_ig, acc[0], acc[1], acc[2],
-                 np.zeros((nx, nl)), np.zeros(nl), hotspot_buffers(nl), smax, prm)
+                 np.zeros((nx, nl)), np.zeros(nl), hotspot_buffers(nl), smax, beta_cache, beta_ok, prm)
+    # the beta_s left for the next step's first stage: flagged exactly in the cells with heat, and the same
+    # bits as the stage's own evaluation (configuration_pressure_c) - a cached value must change nothing
+    heated = (W[S.W_EHS][inner] > 0).any(axis=1)
+    assert np.array_equal(beta_ok, heated.astype(np.int8)) and heated.any() and not heated.all()
+    for j in np.where(heated)[0]:
+        for r in range(nl):
+            a, rs = W[S.W_A][S.NG + j, r], W[S.W_RS][S.NG + j, r]
+            assert beta_cache[j, r] == configuration_pressure_c(a, rs, prm.A_B, prm.m_B, prm.n_B, prm.a0_B,
+                                                                *configuration_constants(prm.m_B, prm.a0_B))
     excess = T_ps - T_core(W[S.W_P][inner])
     # every branch is exercised: no heat (T_ps = T_c), filled shells and thin layers, mild to strong excess
     assert (np.abs(excess) < 1e-9).any() and (excess > 1.0).sum() >= 10 and excess.max() > 10.0
