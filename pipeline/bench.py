@@ -9,7 +9,9 @@ white-noise alpha_s, configuration energy A = 3e4 J/kg) for a fixed number of ti
   rhs evaluations = steps * order (one per Runge-Kutta stage), a scheme-independent grind time;
 
 for three model variants (first order without the hot-spot model, second order without it, and the full
-second-order model with the hot-spot model and four residence-time thresholds) and each thread count.
+second-order model with the hot-spot model and four residence-time thresholds) and each thread count, over
+``steps`` time steps from the initial state; and ``whole_run``: the full model over the paper study's whole
+problem (34 us, its output times and fields), the cost of a real chunk job.
 Every kernel is compiled (or loaded from the Numba cache) before timing; the best of three repeats is kept.
 """
 from __future__ import annotations
@@ -96,10 +98,44 @@ def _time_variant(prm, U0, times, T_ig, threads, repeats):
     return best, steps
 
 
-def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, file=None):
+def _time_whole_run(cells, realizations, threads, repeats):
+    """The full model over the paper study's whole problem: its t_end, output times, fields and T_ig.
+
+    The fixed-step variants time the first ~200 steps, where the bed ahead of the wave is at rest and the
+    hot-spot closure runs in few cells; over a whole run the closure runs in every compacted cell behind
+    the front and each realization lands its steps on every output time.  This is what a chunk job costs.
+    """
+    from .simulate import FIELD_CODE, output_times
+
+    cfg = paper_config(cells, 2, realizations)
+    prm = paper_params(cells, 2, 1)
+    U0 = paper_state(prm, cells, realizations)
+    times = output_times(cfg)
+    fields = [FIELD_CODE[f] for f in cfg.output.fields]
+    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    out = {"t_end": float(times[-1]), "frames": int(times.size), "fields": list(cfg.output.fields),
+           "ns_per_cell_step": {}, "wall_s": {}}
+    for n in threads:
+        best = math.inf
+        for _ in range(repeats):
+            U = U0.copy()
+            t0 = time.perf_counter()
+            res = integrate(U, times, prm, fields, T_ig, threads=n)
+            best = min(best, time.perf_counter() - t0)
+            if np.any(res["status"] != 0):
+                raise RuntimeError(f"benchmark run failed: status {res['status']}")
+        total_steps = int(res["steps"].sum())
+        out["ns_per_cell_step"][str(n)] = 1e9 * best / (cells * total_steps)
+        out["wall_s"][str(n)] = best
+        out["steps"] = total_steps / realizations
+    return out
+
+
+def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, file=None, whole_run=True):
     """Time the three model variants on the paper problem; print one JSON object and return it as a dict.
 
     ``steps`` in the output is the mean number of steps per realization (each takes its own CFL step).
+    ``whole_run`` adds the full model over the whole paper problem (``_time_whole_run``, best of 2).
     """
     threads = [int(t) for t in threads]
     file = sys.stdout if file is None else file
@@ -129,6 +165,8 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
         result["ns_per_cell_step"][name] = per_step
         result["ns_per_cell_eq_rhs"][name] = per_rhs
     result["steps"] = steps_taken["full"] if len(set(steps_taken.values())) == 1 else steps_taken
+    if whole_run:
+        result["whole_run"] = _time_whole_run(cells, realizations, threads, repeats=2)
     result["compile_s"] = compile_s
     result["cpu"] = _cpu_model()
     result["cores"] = _cores()

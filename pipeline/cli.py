@@ -94,6 +94,8 @@ def _parser():
     p.add_argument("--realizations", type=_positive_int, default=64)
     p.add_argument("--steps", type=_positive_int, default=200, help="time steps per measurement")
     p.add_argument("--threads", type=_thread_list, default=[1, 2], help="comma-separated thread counts")
+    p.add_argument("--no-whole-run", dest="whole_run", action="store_false",
+                   help="skip the full model over the whole paper problem (about 10 s)")
     return ap
 
 
@@ -137,7 +139,7 @@ def main(argv=None):
         if args.verb == "bench":
             from .bench import run_bench
 
-            run_bench(args.cells, args.realizations, args.steps, args.threads)
+            run_bench(args.cells, args.realizations, args.steps, args.threads, whole_run=args.whole_run)
             return 0
         cfg = load_config(args.config, args.overrides)
         return _dispatch(args, cfg)

@@ -117,6 +117,10 @@ def test_bench_prints_one_json_object(capsys):
             assert set(variant) == {"1"} and variant["1"] > 0
     for key in ("compile_s", "cpu", "numba", "threading_layer"):
         assert key in printed
+    whole = printed["whole_run"]
+    # the whole paper problem: every saved frame of configs/paper.yaml, many more steps than the fixed count
+    assert whole["t_end"] == pytest.approx(34e-6) and whole["frames"] == 171 and whole["steps"] > 5
+    assert set(whole["ns_per_cell_step"]) == {"1"} and whole["ns_per_cell_step"]["1"] > 0
 
 
 def test_warm_up_runs_the_configs_kernels():
