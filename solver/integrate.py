@@ -17,7 +17,7 @@ from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD,
 from .vmath import log
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
 from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
-                    NVAR, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
+                    NVAR, TRACKED, VECTOR_LANES, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
 
 __all__ = ["TRACKED", "integrate", "integrate_block"]
 
@@ -395,7 +395,14 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
     block : realizations per threaded work item (default: equal items of at most LANES realizations, a
         multiple of ``threads`` of them; handed out one at a time).
     """
-    U = np.ascontiguousarray(U, dtype=np.float64)
+    U_in = np.ascontiguousarray(U, dtype=np.float64)
+    n_real = U_in.shape[2]
+    # pad the batch with copies of its last realization to a multiple of VECTOR_LANES, so that no lane runs
+    # in the scalar remainder of a lane loop (measured: a lane there costs ~4 vector lanes; a chunk of 100
+    # realizations has a block of 4 left over).  A lane's bits do not depend on its block (state.LANES), and
+    # the copies are dropped from every output.
+    pad = (-n_real) % VECTOR_LANES
+    U = np.concatenate([U_in, np.repeat(U_in[:, :, -1:], pad, axis=2)], axis=2) if pad else U_in
     nr = U.shape[2]
     nx = U.shape[1] - 2 * NG
     times = np.asarray(times, dtype=np.float64)
@@ -429,6 +436,7 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         n_items = -(-nr // LANES)
         n_items = -(-n_items // threads) * threads
         size = max(1, -(-nr // n_items))
+        size = -(-size // VECTOR_LANES) * VECTOR_LANES  # whole vectors per work item
     if threads <= 1 or nr <= size:
         integrate_block(U, 0, nr, *args)
     else:
@@ -438,5 +446,8 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         # early) do not leave a thread idle
         with numba.parallel_chunksize(1):
             _integrate_parallel(U, starts, *args)
-    out["U"] = U
+    if pad:
+        U_in[...] = U[:, :, :n_real]
+        out = {k: v[..., :n_real] for k, v in out.items()}
+    out["U"] = U_in
     return out

@@ -31,6 +31,9 @@ NG = 2  # ghost cells per side (MUSCL needs two)
 # whether LLVM runs it in a vector or in the scalar remainder of a loop (no fast-math, solver/flags.py),
 # so neither the block width nor the lane position changes a realization's bits (tests/test_bench.py).
 LANES = 32
+# doubles per SIMD vector (8 with AVX-512, 4 with AVX2): integrate.integrate pads a batch to a multiple of
+# this, so every lane of every block runs in the vector body of the lane loops
+VECTOR_LANES = 8
 
 # conserved variables
 A_S = 0

@@ -33,8 +33,9 @@ def _assert_same(ref, ref_cols, other, other_cols, label):
 @pytest.mark.parametrize("order, hotspot", [(2, 1), (1, 0)])
 def test_realization_bits_do_not_depend_on_its_batch(order, hotspot):
     """7 random beds (one of them failing) as one batch, alone, in batches of 3 and 4, reversed, inside a
-    batch wider than one lane block (vector code; the small batches run in scalar loop remainders), and on
-    two threads: every output of every realization is bit-identical (np.array_equal)."""
+    batch wider than one lane block, and on two threads: every output of every realization is bit-identical
+    (np.array_equal).  The small batches are padded to a vector (state.VECTOR_LANES) with copies of their
+    last bed, so this also checks that padding lanes change nothing and are dropped from every output."""
     cells = 48
     prm = paper_params(cells, order, hotspot)
     n_wide = S.LANES + 9  # one full lane block and a short one
