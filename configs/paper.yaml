@@ -27,7 +27,7 @@ porosity:
   sigma: [0.01, 0.02, 0.03, 0.04, 0.05]   # standard deviation of alpha_s(x, 0); CV_s = sigma/0.8
   field: {type: white_noise}              # one independent draw per cell (paper eq. 5)
   bounds: [0.55, 0.99]                    # truncation by resampling; counts recorded
-monte_carlo: {realizations: 600, chunk_size: 100, seed: 20190624, max_failed_fraction: 0.05}
+monte_carlo: {realizations: 600, chunk_size: 150, seed: 20190624, max_failed_fraction: 0.05}  # 4 chunk jobs per sigma
 analysis:
   T_ig: [600.0, 650.0, 700.0, 750.0]      # K
   probe: {x: auto, t: 20.2e-6, follow_front: true}
