@@ -32,10 +32,11 @@ rule warmup:
         f"{OUT}/.numba_warm",
     log:
         f"{OUT}/logs/warmup.log",
+    threads: 2
     conda:
         ENV
     shell:
-        "hotspots warmup {input} -o {output} 2> {log}"
+        "hotspots warmup {input} --jobs {threads} -o {output} 2> {log}"
 
 
 rule chunk:

@@ -189,16 +189,35 @@ def _cores():
         return os.cpu_count()
 
 
-def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3, threads: int = 1) -> None:
+# the second process of a parallel warm-up: compiles scheme.stage into the shared Numba cache
+_STAGE_COMPILER = ("import json, sys, pipeline; from solver.params import Params; "
+                   "from solver.integrate import compile_kernels; "
+                   "compile_kernels(Params(*json.loads(sys.argv[1])), 'stage')")
+
+
+def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3, threads: int = 1, jobs: int = 1) -> None:
     """Compile every kernel that the runs of ``cfg`` need on a tiny problem with the config's own parameter
     types, so that the Numba cache is filled before a workflow fans out.
 
     ``threads`` = 1 (the workflow's chunk jobs are single-threaded) compiles the serial entry point only;
-    > 1 also compiles the threaded one, which roughly doubles the cold compile time.
+    > 1 also compiles the threaded one, which roughly doubles the cold compile time.  ``jobs`` = 2 compiles
+    the largest kernel (scheme.stage, ~11 s cold) in a second process while this one compiles the others
+    (~6 s); the entry point then loads both from the cache and only links them (measured: 25 s -> 18 s
+    cold).  If the second process fails, its kernel is compiled here: slower, never wrong.
     """
+    import subprocess
+
+    from solver.integrate import compile_kernels
+
     from .simulate import FIELD_CODE, initial_state, solver_params
 
     prm = solver_params(cfg)
+    if jobs > 1:
+        child = subprocess.Popen([sys.executable, "-c", _STAGE_COMPILER, json.dumps(list(prm))])
+        compile_kernels(prm, "others", len(cfg.analysis.T_ig), len(cfg.output.fields))
+        if child.wait() != 0:
+            print(f"[hotspots] warmup: the parallel compile exited with {child.returncode}; compiling here",
+                  file=sys.stderr, flush=True)
     U = initial_state(cfg, prm)
     keep = list(range(S.NG + min(cells, cfg.grid.cells))) + list(range(U.shape[1] - S.NG, U.shape[1]))
     U = np.ascontiguousarray(np.repeat(U[:, keep, :1], realizations, axis=2))

@@ -88,6 +88,8 @@ def _parser():
     _add_config(p)
     p.add_argument("-o", "--output", help="touch this file when done")
     p.add_argument("--threads", type=int, default=1, help="also compile the threaded entry point when > 1")
+    p.add_argument("--jobs", type=_positive_int, default=2,
+                   help="processes that share the cold compile (default 2; 1: this process only)")
 
     p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
     p.add_argument("--cells", type=_positive_int, default=200)
@@ -173,7 +175,7 @@ def _dispatch(args, cfg):
     if args.verb == "warmup":
         from .bench import warm_up
 
-        warm_up(cfg, threads=args.threads)
+        warm_up(cfg, threads=args.threads, jobs=args.jobs)
         if args.output:
             _check_output(args.output)
             Path(args.output).write_text("numba kernels compiled\n")

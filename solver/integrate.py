@@ -17,7 +17,7 @@ from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD,
 from .vmath import log
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
 from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
-                    NVAR, TRACKED, VECTOR_LANES, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
+                    NPRIM, NVAR, TRACKED, VECTOR_LANES, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
 
 __all__ = ["TRACKED", "integrate", "integrate_block"]
 
@@ -451,3 +451,42 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         out = {k: v[..., :n_real] for k, v in out.items()}
     out["U"] = U_in
     return out
+
+
+def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
+    """Compile (or load from the Numba cache) the kernels of the time loop outside it, so that two
+    processes can share a cold compile (pipeline.bench.warm_up).
+
+    Numba compiles each kernel called by integrate_block in its own module first; building them here with
+    the argument types they have inside integrate_block lets integrate_block load them from the cache.
+    ``part`` = "stage" (scheme.stage, the largest, and the ghost cells it calls) or "others" (the
+    hot-spot pass, the initial relaxation, frames, totals and the buffer constructors).  The arrays are a
+    tiny, meaningless state: only the types matter (results are discarded; no Python exception can arise,
+    error_model="numpy").
+    """
+    nl, nx = 2, 4
+    nxg = nx + 2 * NG
+    f = lambda *shape: np.zeros(shape)  # noqa: E731 (float64, C order: the types of the buffers inside)
+    U = tuple(f(nxg, nl) + 0.5 for _ in range(NVAR))
+    W = tuple(f(nxg, nl) + 0.5 for _ in range(NPRIM))
+    mask = np.zeros(nl, dtype=np.bool_)
+    status = np.zeros(nl, dtype=np.int32)
+    ints = [np.zeros(nl, dtype=np.int64) for _ in range(4)]  # fail_cell, skips, fcode, fcell
+    beta_ok = np.zeros(nx, dtype=np.int8)
+    if part == "stage":
+        F, S, WL, WR = face_buffers(nl)
+        stage(U, U, tuple(f(nxg, nl) for _ in range(NVAR)), W, tuple(f(nxg, nl) for _ in range(NPRIM)),
+              0.0, f(nl), mask, f(nl), status, ints[0], f(nl), f(nl), ints[1], f(nx, nl), f(nx, nl),
+              f(len(TRACKED), 2, nl), 0.5, F, S, WL, WR, f(nl), f(nl), ints[2], ints[3], f(nl), f(nx, nl),
+              beta_ok, prm)
+        return
+    conserved_buffers(nxg, nl)
+    primitive_buffers(nxg, nl)
+    hotspot_step(W, f(nx, nl), f(nl), mask, f(nx, nl), f(nx, nl), f(n_thresholds), f(n_thresholds, nx, nl),
+                 f(n_thresholds, nx, nl), f(n_thresholds, nx, nl), f(nx, nl), f(nl), hotspot_buffers(nl), f(nl),
+                 f(nx, nl), beta_ok, prm)
+    relax_all(U, W, f(nl), mask, status, ints[0], f(nl), f(nl), ints[1], ints[2], ints[3], prm)
+    fill_ghosts(W, prm)
+    record_frame(f(n_fields, 1, nx, nl), 0, np.zeros(n_fields, dtype=np.int64), W, f(nx, nl), f(nx, nl), status,
+                 prm, 0, nl)
+    _totals(U, f(len(TRACKED), nl), 1.0)

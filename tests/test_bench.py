@@ -127,3 +127,31 @@ def test_bench_prints_one_json_object(capsys):
 def test_warm_up_runs_the_configs_kernels():
     cfg = load_config(ROOT / "configs" / "verification" / "hmx_air_compaction.yaml")
     warm_up(cfg, threads=2)  # compiles (or loads) the serial and the threaded entry points; must not raise
+
+
+def test_standalone_kernels_have_the_types_of_the_time_loop(tmp_path):
+    """The parallel warm-up compiles scheme.stage and the other kernels outside the time loop
+    (solver.integrate.compile_kernels) so that integrate_block finds them in the Numba cache.  That only
+    helps if the argument types are exactly those inside integrate_block: in a fresh cache, compiling the
+    time loop afterwards must add no second signature to any of them."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np, pipeline\n"
+        "from pipeline.bench import FIELDS, paper_params, paper_state, paper_thresholds\n"
+        "from solver import integrate as I, scheme as SC\n"
+        "prm = paper_params(16, 2, 1)\n"
+        "I.compile_kernels(prm, 'stage'); I.compile_kernels(prm, 'others')\n"
+        "kernels = (SC.stage, I.hotspot_step, SC.relax_all, SC.fill_ghosts, I._totals, SC.conserved_buffers,\n"
+        "           SC.primitive_buffers, SC.face_buffers, I.hotspot_buffers)\n"
+        "before = [len(k.signatures) for k in kernels]\n"
+        "I.integrate(paper_state(prm, 16, 3), np.array([0.0, 1e-8]), prm, FIELDS, paper_thresholds())\n"
+        "print([k.__name__ for k, b in zip(kernels, before) if b != 1 or len(k.signatures) != 1])\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), NUMBA_NUM_THREADS="1")  # a cold cache
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600,
+                         cwd=ROOT)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "[]", f"kernels compiled twice (types differ): {run.stdout}"
