@@ -65,20 +65,13 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     """
     ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals: multiplications instead of divisions per face
     ig2 = 1.0 / (g2 - 1.0)
-    # left state
+    # partial densities of both sides (the phase and total energies are needed on the upwind side only)
     ars_L = aL * rsL
     arg_L = (1.0 - aL) * rgL
     rho_L = ars_L + arg_L
-    ares_L = aL * (pL + g1 * pi1) * ig1
-    areg_L = (1.0 - aL) * (pL + g2 * pi2) * ig2
-    rE_L = ares_L + areg_L + 0.5 * rho_L * uL * uL
-    # right state
     ars_R = aR * rsR
     arg_R = (1.0 - aR) * rgR
     rho_R = ars_R + arg_R
-    ares_R = aR * (pR + g1 * pi1) * ig1
-    areg_R = (1.0 - aR) * (pR + g2 * pi2) * ig2
-    rE_R = ares_R + areg_R + 0.5 * rho_R * uR * uR
     # frozen sound speeds c_f^2 = sum a_k g_k (p + pi_k)/rho (frozen_sound_speed), one division for both
     inv_rr = 1.0 / (rho_L * rho_R)
     cL = math.sqrt((aL * g1 * (pL + pi1) + (1.0 - aL) * g2 * (pL + pi2)) * (rho_R * inv_rr))
@@ -106,9 +99,9 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     rho = rho_L if left else rho_R
     u = uL if left else uR
     p = pL if left else pR
-    rE = rE_L if left else rE_R
-    ares = ares_L if left else ares_R
-    areg = areg_L if left else areg_R
+    ares = a * (p + g1 * pi1) * ig1
+    areg = (1.0 - a) * (p + g2 * pi2) * ig2
+    rE = ares + areg + 0.5 * rho * u * u
     ng = ngL if left else ngR
     eh = ehL if left else ehR
 
