@@ -236,7 +236,7 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     Uc = conserved_buffers(nxg, nl)
     Wa = primitive_buffers(nxg, nl)
     Wb = primitive_buffers(nxg, nl)
-    F, S, WL, WR = face_buffers(nl)
+    F, S, WL, WR, HW = face_buffers(nl)
     heat = np.zeros(nl)
     dvs = np.zeros(nl)
     fcode = np.zeros(nl, dtype=np.int64)
@@ -306,15 +306,15 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             if second:
                 # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
                 stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
-                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
+                      bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
-                      bflux, 0.5, F, S, WL, WR, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
+                      bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Uc = Uc, Ua
                 hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c,
                              beta_ok, prm)
             else:
                 stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
-                      bflux, 1.0, F, S, WL, WR, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
+                      bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Ub = Ub, Ua
                 Wa, Wb = Wb, Wa
                 hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c,
@@ -474,10 +474,10 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
     ints = [np.zeros(nl, dtype=np.int64) for _ in range(4)]  # fail_cell, skips, fcode, fcell
     beta_ok = np.zeros(nx, dtype=np.int8)
     if part == "stage":
-        F, S, WL, WR = face_buffers(nl)
+        F, S, WL, WR, HW = face_buffers(nl)
         stage(U, U, tuple(f(nxg, nl) for _ in range(NVAR)), W, tuple(f(nxg, nl) for _ in range(NPRIM)),
               0.0, f(nl), mask, f(nl), status, ints[0], f(nl), f(nl), ints[1], f(nx, nl), f(nx, nl),
-              f(len(TRACKED), 2, nl), 0.5, F, S, WL, WR, f(nl), f(nl), ints[2], ints[3], f(nl), f(nx, nl),
+              f(len(TRACKED), 2, nl), 0.5, F, S, WL, WR, HW, f(nl), f(nl), ints[2], ints[3], f(nl), f(nx, nl),
               beta_ok, prm)
         return
     conserved_buffers(nxg, nl)

@@ -59,13 +59,24 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     equivalent forms U*_K S_M + (0, P*, P* S_M) for the same reason; the phase energies, which are not
     conserved, use F_K + S_K (U*_K - U_K) (physics.md 4.2).
 
-    The function is branch-free so that the face loop over realizations vectorises: the upwind side and
-    the star-region state are evaluated and selected, never branched on (the unused star state of a
-    supersonic face may be inf/NaN; it is discarded by the selects).
+    The flux is the composition of three kernels, which the time loop (scheme._face_fluxes) runs as three
+    lane loops: wave speeds (``hllc_waves``), the logarithm of the star density ratio
+    (``hllc_log_ratio``) and the star state and fluxes (``hllc_star_flux``).  Each is branch-free so that
+    the loops over realizations vectorise: the upwind side and the star-region state are evaluated and
+    selected, never branched on (the unused star state of a supersonic face may be inf/NaN; it is
+    discarded by the selects).
     """
-    ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals: multiplications instead of divisions per face
-    ig2 = 1.0 / (g2 - 1.0)
-    # partial densities of both sides (the phase and total energies are needed on the upwind side only)
+    left, sL, sR, sM, inv_SsM = hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2,
+                                           fixed, s_fixed)
+    log_ratio = hllc_log_ratio(left, uL, uR, sL, sR, inv_SsM)
+    return hllc_star_flux(left, aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, sL, sR, sM,
+                          inv_SsM, log_ratio, g1, pi1, g2, pi2, hugoniot)
+
+
+@njit(**INLINE)
+def hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fixed, s_fixed):
+    """Wave speeds of the HLLC fan: (left, S_L, S_R, S_M, 1/(S_K - S_M)) with K the upwind side of the
+    contact (``left``: S_M >= 0)."""
     ars_L = aL * rsL
     arg_L = (1.0 - aL) * rgL
     rho_L = ars_L + arg_L
@@ -76,7 +87,6 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     inv_rr = 1.0 / (rho_L * rho_R)
     cL = math.sqrt((aL * g1 * (pL + pi1) + (1.0 - aL) * g2 * (pL + pi2)) * (rho_R * inv_rr))
     cR = math.sqrt((aR * g1 * (pR + pi1) + (1.0 - aR) * g2 * (pR + pi2)) * (rho_L * inv_rr))
-
     sL = min(uL - cL, uR - cR)
     sR = max(uL + cL, uR + cR)
     # contact speed S_M = num/den (Toro 10.37) and 1/(S_K - S_M) from one division: den < 0 (S_L < u_L and
@@ -90,27 +100,42 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     SdM = S * den - num
     Z = 1.0 / (den * SdM)
     sM = s_fixed if fixed else num * SdM * Z
-    inv_SsM = den * den * Z
+    return left, sL, sR, sM, den * den * Z
 
-    # upwind side of the contact
+
+@njit(**INLINE)
+def hllc_log_ratio(left, uL, uR, sL, sR, inv_SsM):
+    """ln(rho_K*/rho_K) = ln((S_K - u_K)/(S_K - S_M)), shared by both phases' star states."""
+    S = sL if left else sR
+    u = uL if left else uR
+    return log((S - u) * inv_SsM)
+
+
+@njit(**INLINE)
+def hllc_star_flux(left, aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, sL, sR, sM, inv_SsM,
+                   log_ratio, g1, pi1, g2, pi2, hugoniot):
+    """The upwind physical flux or the star flux F* = F + S (U* - U) of the upwind side (physics.md 4.2)."""
+    ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals: multiplications instead of divisions per face
+    ig2 = 1.0 / (g2 - 1.0)
+    # upwind side of the contact: its phase and total energies
     a = aL if left else aR
-    ars = ars_L if left else ars_R
-    arg = arg_L if left else arg_R
-    rho = rho_L if left else rho_R
+    ars = a * (rsL if left else rsR)
+    arg = (1.0 - a) * (rgL if left else rgR)
+    rho = ars + arg
     u = uL if left else uR
     p = pL if left else pR
     ares = a * (p + g1 * pi1) * ig1
     areg = (1.0 - a) * (p + g2 * pi2) * ig2
     rE = ares + areg + 0.5 * rho * u * u
+    S = sL if left else sR
     ng = ngL if left else ngR
     eh = ehL if left else ehR
 
-    # star region on the upwind side of the contact: F* = F + S (U* - U)
+    # star region on the upwind side of the contact
     star = (sL < 0.0) if left else (sR > 0.0)
     ratio = (S - u) * inv_SsM
     p_star = p + rho * (u - S) * (u - sM)
     rE_star = ((S - u) * rE - p * u + p_star * sM) * inv_SsM
-    log_ratio = log(ratio)
     es = _star_phase_energy(a, p, ratio, log_ratio, g1, pi1, hugoniot)
     eg = _star_phase_energy(1.0 - a, p, ratio, log_ratio, g2, pi2, hugoniot)
 

@@ -25,7 +25,7 @@ from .configuration import configuration_constants, configuration_pressure_c
 from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
 from .relaxation import relaxed_pressure_e
-from .riemann import hllc_flux
+from .riemann import hllc_log_ratio, hllc_star_flux, hllc_waves
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
                     FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG,
                     W_RS, W_U)
@@ -271,16 +271,38 @@ def _face_states(W, c, WL, WR, S, cur, order, limiter):
         _face_states_all(W, c, WL, WR, S, cur, False, False)
 
 
+# rows of the per-lane HLLC scratch (face_buffers): the wave fan, passed between the three lane loops
+HW_LEFT, HW_SL, HW_SR, HW_SM, HW_INV, HW_LOG = range(6)
+NHW = 6
+
+
 @njit(**INLINE)
-def _face_fluxes(WL, WR, F, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed):
+def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed):
     """HLLC flux of every lane through one face from the face states WL, WR into row ``cur`` of F
-    (physics.md 4.2)."""
+    (physics.md 4.2; riemann.hllc_flux).
+
+    The flux is computed in three lane loops (wave speeds, the logarithm of the star density ratio, star
+    state and fluxes) with the fan kept in the scratch rows HW, instead of one.  The fused loop is one
+    dependency chain of ~300 cycles per vector (two divisions, a square root, a logarithm and two
+    exponentials in sequence) that fills the out-of-order window: it ran at ~1.1 instructions per cycle.
+    Shorter loops let the processor overlap the chains of successive vectors (measured: 16.0 -> 11.4 ns
+    per face and lane, the same bits).
+    """
     nl = WL[W_A].shape[0]
+    left, sl, sr, sm, inv, lg = HW[HW_LEFT], HW[HW_SL], HW[HW_SR], HW[HW_SM], HW[HW_INV], HW[HW_LOG]
     for r in range(nl):
-        fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_flux(
+        lf, sl[r], sr[r], sm[r], inv[r] = hllc_waves(
+            WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r],
+            WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], g1, pi1, g2, pi2, fixed, s_fixed)
+        left[r] = 1.0 if lf else 0.0
+    for r in range(nl):
+        lg[r] = hllc_log_ratio(left[r] > 0.0, WL[W_U][r], WR[W_U][r], sl[r], sr[r], inv[r])
+    for r in range(nl):
+        fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_star_flux(
+            left[r] > 0.0,
             WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r], WL[W_NG][r], WL[W_EHS][r],
             WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], WR[W_NG][r], WR[W_EHS][r],
-            g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
+            sl[r], sr[r], sm[r], inv[r], lg[r], g1, pi1, g2, pi2, hugoniot)
         F[A_S][cur, r] = fa
         F[ARS][cur, r] = f1
         F[ARG][cur, r] = f2
@@ -301,7 +323,7 @@ def _rk(u0, u, rate, dt, w0, w1, first):
 
 @njit(**KERNEL)
 def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips, div_prev,
-          div_out, bflux, bw, F, S, WL, WR, heat, dv, fcode, fcell, smx, beta_cache, beta_ok, prm):
+          div_out, bflux, bw, F, S, WL, WR, HW, heat, dv, fcode, fcell, smx, beta_cache, beta_ok, prm):
     """One explicit stage Uo = w0 U0 + (1 - w0) (U + dt L(U)), relaxed, with primitives Wo.
 
     ``w0`` = 0 is the Euler step and the first SSP-RK2 stage, 0.5 the second (Heun) stage.  L(U) is the
@@ -319,7 +341,7 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
     ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
     F (NFLUX rows of (2, lanes): this and the previous face), S (NPRIM rows of (2, lanes): slopes),
-    WL, WR, heat, dv, fcode, fcell, smx are per-lane scratch.  ``beta_cache`` (x, lanes) holds beta_s of
+    WL, WR, HW, heat, dv, fcode, fcell, smx are per-lane scratch.  ``beta_cache`` (x, lanes) holds beta_s of
     the primitives ``Wi`` in the cells j where ``beta_ok[j]`` is set (by ``integrate.hotspot_step``); only
     the first stage of a step, whose ``Wi`` those are, reads it.
     """
@@ -354,9 +376,9 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
             fixed = True
             s_fixed = prm.v_right if prm.bc_right == BC_PISTON else 0.0
         if hugoniot:
-            _face_fluxes(WL, WR, F, cur, g1, pi1, g2, pi2, True, fixed, s_fixed)
+            _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, True, fixed, s_fixed)
         else:
-            _face_fluxes(WL, WR, F, cur, g1, pi1, g2, pi2, False, fixed, s_fixed)
+            _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, False, fixed, s_fixed)
         if f == 0 or f == nx:
             side = 0 if f == 0 else 1
             for q in range(len(TRACKED)):
@@ -482,11 +504,13 @@ def primitive_buffers(nxg, nl):
 
 @njit(**ALLOCATING)
 def face_buffers(nl):
-    """Per-lane scratch of a stage: fluxes (NFLUX x (2, nl)), slopes (NPRIM x (2, nl)), face states."""
+    """Per-lane scratch of a stage: fluxes (NFLUX x (2, nl)), slopes (NPRIM x (2, nl)), face states and
+    the HLLC fan (NHW x (nl,))."""
     F = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
          np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)))
     S = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
          np.zeros((2, nl)), np.zeros((2, nl)))
     WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
-    return F, S, WL, WR
+    HW = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+    return F, S, WL, WR, HW
