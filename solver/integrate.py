@@ -236,7 +236,7 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     Uc = conserved_buffers(nxg, nl)
     Wa = primitive_buffers(nxg, nl)
     Wb = primitive_buffers(nxg, nl)
-    F, S, WL, WR, HW = face_buffers(nl)
+    F, S, WL, WR, HW = face_buffers(nx, nl)
     heat = np.zeros(nl)
     dvs = np.zeros(nl)
     fcode = np.zeros(nl, dtype=np.int64)
@@ -474,7 +474,7 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
     ints = [np.zeros(nl, dtype=np.int64) for _ in range(4)]  # fail_cell, skips, fcode, fcell
     beta_ok = np.zeros(nx, dtype=np.int8)
     if part == "stage":
-        F, S, WL, WR, HW = face_buffers(nl)
+        F, S, WL, WR, HW = face_buffers(nx, nl)
         stage(U, U, tuple(f(nxg, nl) for _ in range(NVAR)), W, tuple(f(nxg, nl) for _ in range(NPRIM)),
               0.0, f(nl), mask, f(nl), status, ints[0], f(nl), f(nl), ints[1], f(nx, nl), f(nx, nl),
               f(len(TRACKED), 2, nl), 0.5, F, S, WL, WR, HW, f(nl), f(nl), ints[2], ints[3], f(nl), f(nx, nl),

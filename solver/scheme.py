@@ -10,11 +10,13 @@ time, or failed) are computed like the others and their results discarded by the
 realization's bits never depend on which other realizations share its block, nor on the block's position
 in the batch.
 
-One stage (physics.md 4.2-4.4) is a single sweep over the faces.  At face f the face states are
-reconstructed (MUSCL; the limited slope of each cell is computed once and carried to the next face), the
-HLLC flux is computed into a two-face ring buffer, and cell f-1, whose two face fluxes are now known, is
-updated and relaxed at once (physics.md 4.3), writing the next stage's conserved state and primitives
-into separate buffers.  No flux array over the grid, no dU/dt array, no separate relaxation pass.
+One stage (physics.md 4.2-4.4) is two sweeps.  Over the faces: at face f the face states are
+reconstructed (MUSCL; the limited slope of each cell is computed once and carried to the next face) and
+the HLLC flux is computed into row f of the flux arrays of the block (~0.5 MB, in the L2 cache).  Over
+the cells: each is updated from its two face fluxes and relaxed at once (physics.md 4.3), writing the
+next stage's conserved state and primitives into separate buffers.  No dU/dt array, no separate
+relaxation pass.  (A single fused sweep, updating cell f-1 right after face f from a two-face ring
+buffer, was measured 10 % slower: its loops keep ~60 arrays live at once, and their addresses spill.)
 """
 import math
 
@@ -30,8 +32,8 @@ from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WA
                     FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG,
                     W_RS, W_U)
 
-# rows of a face-flux buffer (NFLUX, lanes): the NVAR fluxes (row A_S holds u* alpha_upwind, the flux of
-# the alpha_s update) and the face velocity u*
+# rows of the face-flux buffers (NFLUX arrays of (faces, lanes)): the NVAR fluxes (row A_S holds
+# u* alpha_upwind, the flux of the alpha_s update) and the face velocity u*
 F_USTAR = NVAR
 NFLUX = NVAR + 1
 
@@ -340,7 +342,7 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
     ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
-    F (NFLUX rows of (2, lanes): this and the previous face), S (NPRIM rows of (2, lanes): slopes),
+    F (NFLUX rows of (faces, lanes): the face fluxes), S (NPRIM rows of (2, lanes): slopes),
     WL, WR, HW, heat, dv, fcode, fcell, smx are per-lane scratch.  ``beta_cache`` (x, lanes) holds beta_s of
     the primitives ``Wi`` in the cells j where ``beta_ok[j]`` is set (by ``integrate.hotspot_step``); only
     the first stage of a step, whose ``Wi`` those are, reads it.
@@ -376,22 +378,23 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
             fixed = True
             s_fixed = prm.v_right if prm.bc_right == BC_PISTON else 0.0
         if hugoniot:
-            _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, True, fixed, s_fixed)
+            _face_fluxes(WL, WR, F, HW, f, g1, pi1, g2, pi2, True, fixed, s_fixed)
         else:
-            _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, False, fixed, s_fixed)
-        if f == 0 or f == nx:
-            side = 0 if f == 0 else 1
-            for q in range(len(TRACKED)):
-                fk = F[TRACKED[q]]
-                bq = bflux[q]
-                for r in range(nl):
-                    b = bq[side, r]
-                    bq[side, r] = b + bw * dt[r] * fk[cur, r] if mask[r] else b
-        if f >= 1:
-            j = f - 1
-            _update_cell(U0, U, Uo, Wi, Wo, j + NG, j, 1 - cur, cur, w0, w1, first, dt, mask, skips,
-                         div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
-                         prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok)
+            _face_fluxes(WL, WR, F, HW, f, g1, pi1, g2, pi2, False, fixed, s_fixed)
+    for side in range(2):
+        f = 0 if side == 0 else nx
+        for q in range(len(TRACKED)):
+            fk = F[TRACKED[q]]
+            bq = bflux[q]
+            for r in range(nl):
+                b = bq[side, r]
+                bq[side, r] = b + bw * dt[r] * fk[f, r] if mask[r] else b
+    # the cells in order, each from its two face fluxes (a failing lane keeps, as in a sequential sweep,
+    # the unrelaxed update from its first failing cell on)
+    for j in range(nx):
+        _update_cell(U0, U, Uo, Wi, Wo, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
+                     div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
+                     prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok)
     for r in range(nl):
         if mask[r]:
             smax[r] = smx[r]
@@ -503,11 +506,12 @@ def primitive_buffers(nxg, nl):
 
 
 @njit(**ALLOCATING)
-def face_buffers(nl):
-    """Per-lane scratch of a stage: fluxes (NFLUX x (2, nl)), slopes (NPRIM x (2, nl)), face states and
+def face_buffers(nx, nl):
+    """Per-lane scratch of a stage: fluxes (NFLUX x (nx + 1, nl)), slopes (NPRIM x (2, nl)), face states and
     the HLLC fan (NHW x (nl,))."""
-    F = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
-         np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)))
+    nf = nx + 1
+    F = (np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)),
+         np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)))
     S = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
          np.zeros((2, nl)), np.zeros((2, nl)))
     WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
