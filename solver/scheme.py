@@ -451,15 +451,21 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
         L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
         L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
-        n_a = _rk(U0[A_S][c, r], U[A_S][c, r], L_a, dtr, w0, w1, first)
-        n_ars = _rk(U0[ARS][c, r], U[ARS][c, r], L_ars, dtr, w0, w1, first)
-        n_arg = _rk(U0[ARG][c, r], U[ARG][c, r], L_arg, dtr, w0, w1, first)
-        n_mom = _rk(U0[MOM][c, r], U[MOM][c, r], L_mom, dtr, w0, w1, first)
-        n_ene = _rk(U0[ENE][c, r], U[ENE][c, r], L_ene, dtr, w0, w1, first)
-        n_ares = _rk(U0[ARES][c, r], U[ARES][c, r], L_ares, dtr, w0, w1, first)
-        n_areg = _rk(U0[AREG][c, r], U[AREG][c, r], L_areg, dtr, w0, w1, first)
-        n_ng = _rk(U0[NGP][c, r], U[NGP][c, r], L_ng, dtr, w0, w1, first)
-        n_ehs = _rk(U0[EHS][c, r], U[EHS][c, r], L_ehs, dtr, w0, w1, first)
+        # the update goes to Uo (masked lanes keep U); the relaxation reads it back in a loop of its own,
+        # which keeps fewer arrays live per loop
+        m = mask[r]
+        Uo[A_S][c, r] = _rk(U0[A_S][c, r], U[A_S][c, r], L_a, dtr, w0, w1, first) if m else U[A_S][c, r]
+        Uo[ARS][c, r] = _rk(U0[ARS][c, r], U[ARS][c, r], L_ars, dtr, w0, w1, first) if m else U[ARS][c, r]
+        Uo[ARG][c, r] = _rk(U0[ARG][c, r], U[ARG][c, r], L_arg, dtr, w0, w1, first) if m else U[ARG][c, r]
+        Uo[MOM][c, r] = _rk(U0[MOM][c, r], U[MOM][c, r], L_mom, dtr, w0, w1, first) if m else U[MOM][c, r]
+        Uo[ENE][c, r] = _rk(U0[ENE][c, r], U[ENE][c, r], L_ene, dtr, w0, w1, first) if m else U[ENE][c, r]
+        Uo[ARES][c, r] = _rk(U0[ARES][c, r], U[ARES][c, r], L_ares, dtr, w0, w1, first) if m else U[ARES][c, r]
+        Uo[AREG][c, r] = _rk(U0[AREG][c, r], U[AREG][c, r], L_areg, dtr, w0, w1, first) if m else U[AREG][c, r]
+        Uo[NGP][c, r] = _rk(U0[NGP][c, r], U[NGP][c, r], L_ng, dtr, w0, w1, first) if m else U[NGP][c, r]
+        Uo[EHS][c, r] = _rk(U0[EHS][c, r], U[EHS][c, r], L_ehs, dtr, w0, w1, first) if m else U[EHS][c, r]
+    for r in range(nl):
+        n_a, n_ars, n_arg, n_mom = Uo[A_S][c, r], Uo[ARS][c, r], Uo[ARG][c, r], Uo[MOM][c, r]
+        n_ene, n_ares, n_areg = Uo[ENE][c, r], Uo[ARES][c, r], Uo[AREG][c, r]
         # relaxation (physics.md 4.3)
         code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell(
             n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, g1, pi1, g2, pi2)
@@ -470,22 +476,16 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         fcell[r] = j if first_fail else fcell[r]
         ok = m and prev == OK and code == OK
         skips[r] += 1 if (ok and skip) else 0
-        Uo[A_S][c, r] = a1n if ok else (n_a if m else U[A_S][c, r])
-        Uo[ARS][c, r] = n_ars if m else U[ARS][c, r]
-        Uo[ARG][c, r] = n_arg if m else U[ARG][c, r]
-        Uo[MOM][c, r] = n_mom if m else U[MOM][c, r]
-        Uo[ENE][c, r] = n_ene if m else U[ENE][c, r]
-        Uo[ARES][c, r] = ares_n if ok else (n_ares if m else U[ARES][c, r])
-        Uo[AREG][c, r] = areg_n if ok else (n_areg if m else U[AREG][c, r])
-        Uo[NGP][c, r] = n_ng if m else U[NGP][c, r]
-        Uo[EHS][c, r] = n_ehs if m else U[EHS][c, r]
+        Uo[A_S][c, r] = a1n if ok else n_a
+        Uo[ARES][c, r] = ares_n if ok else n_ares
+        Uo[AREG][c, r] = areg_n if ok else n_areg
         Wo[W_A][c, r] = a1n if ok else Wi[W_A][c, r]
         Wo[W_RS][c, r] = rs if ok else Wi[W_RS][c, r]
         Wo[W_RG][c, r] = rg if ok else Wi[W_RG][c, r]
         Wo[W_U][c, r] = u if ok else Wi[W_U][c, r]
         Wo[W_P][c, r] = pn if ok else Wi[W_P][c, r]
-        Wo[W_NG][c, r] = n_ng * inv_rho if ok else Wi[W_NG][c, r]
-        Wo[W_EHS][c, r] = n_ehs * inv_ars if ok else Wi[W_EHS][c, r]
+        Wo[W_NG][c, r] = Uo[NGP][c, r] * inv_rho if ok else Wi[W_NG][c, r]
+        Wo[W_EHS][c, r] = Uo[EHS][c, r] * inv_ars if ok else Wi[W_EHS][c, r]
         s = abs(u) + cf
         smx[r] = s if (ok and s > smx[r]) else smx[r]
 
