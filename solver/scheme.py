@@ -47,13 +47,27 @@ def _fail(status, fail_cell, fail_time, r, code, cell, t):
 
 
 @njit(**INLINE)
+def relax_pressure(a1, ares, areg, g1, pi1, g2, pi2):
+    """The relaxed pressure of relax_cell from the phase energies, a_k b_k = (g_k - 1) a_k rho_k e_k."""
+    return relaxed_pressure_e(a1, (g1 - 1.0) * ares, 1.0 - a1, (g2 - 1.0) * areg, g1, pi1, g2, pi2)
+
+
+@njit(**INLINE)
 def relax_cell(a1, ars, arg, mom, ene, ares, areg, g1, pi1, g2, pi2):
+    """relax_cell_from with the relaxed pressure computed here (see there)."""
+    return relax_cell_from(a1, ars, arg, mom, ene, ares, areg, relax_pressure(a1, ares, areg, g1, pi1, g2, pi2),
+                           g1, pi1, g2, pi2)
+
+
+@njit(**INLINE)
+def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
     """Instantaneous pressure relaxation of one cell (physics.md 4.3), branch-free.
 
     Closed-form relaxed pressure, volume fractions alpha_k(p), then the mixture pressure from the
     conserved total energy and the phase energies reinitialised from it (energy conserved exactly).
     Where the reinitialised pressure is inadmissible the relaxed pressure is kept (``skip`` is True: the
-    documented exception of 4.3).
+    documented exception of 4.3).  ``pr`` is the relaxed pressure (``relax_pressure``): the time loop
+    computes it in a lane loop of its own (a shorter dependency chain per loop, see _face_fluxes).
 
     Returns
     -------
@@ -64,7 +78,7 @@ def relax_cell(a1, ars, arg, mom, ene, ares, areg, g1, pi1, g2, pi2):
     Notes
     -----
     Divisions are the slowest vector instructions (~16 cycles per 8 lanes), so the cell takes three:
-    the root of the quadratic; Q = 1/(D_1 D_m rho), whose products with the other two factors give
+    the root of the quadratic (relax_pressure); Q = 1/(D_1 D_m rho), whose products with the other two factors give
     1/D_1 (the relaxed fraction alpha_1 = N_1/D_1), 1/D_m (the mixture pressure, written over the common
     denominator D_1) and 1/rho; and V = 1/(alpha_1 alpha_2 alpha_1 rho_1), which gives both phase densities
     and 1/(alpha_s rho_s).  The products stay far inside the double range (~1e23 in the HMX bed).
@@ -72,13 +86,10 @@ def relax_cell(a1, ars, arg, mom, ene, ares, areg, g1, pi1, g2, pi2):
     finite = (math.isfinite(a1) and math.isfinite(ares) and math.isfinite(areg) and math.isfinite(mom)
               and math.isfinite(ene))
     fractions_ok = a1 > 0.0 and a1 < 1.0 and ars > 0.0 and arg > 0.0
-    a2 = 1.0 - a1
     ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals, hoisted out of the lane loops
     ig2 = 1.0 / (g2 - 1.0)
     # a_k b_k = (g_k - 1) a_k rho_k e_k, b_k = p_k + g_k pi_k (relaxation.relaxed_pressure_e)
     e1 = (g1 - 1.0) * ares
-    e2 = (g2 - 1.0) * areg
-    pr = relaxed_pressure_e(a1, e1, a2, e2, g1, pi1, g2, pi2)
     pressure_ok = pr + pi1 > 0.0 and pr + pi2 > 0.0  # also catches NaN
     # relaxed fraction a1n = N1/D1 (relaxation.relaxed_fraction with a1 b1 = e1) and the mixture pressure
     # p = [rho e - sum a_k K_k]/[sum a_k/(g_k - 1)], K_k = g_k pi_k/(g_k - 1) (relaxation.mixture_pressure),
@@ -394,7 +405,8 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     for j in range(nx):
         _update_cell(U0, U, Uo, Wi, Wo, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
                      div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
-                     prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok)
+                     prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok,
+                     HW[HW_LEFT])  # the HLLC scratch is free during the cell sweep
     for r in range(nl):
         if mask[r]:
             smax[r] = smx[r]
@@ -407,8 +419,9 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
 @njit(**INLINE)
 def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out,
                  average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0,
-                 g1, pi1, g2, pi2, beta_cache, beta_ok):
-    """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right)."""
+                 g1, pi1, g2, pi2, beta_cache, beta_ok, pr_row):
+    """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right);
+    ``pr_row`` (lanes) is scratch."""
     nl = dt.shape[0]
     us = F[F_USTAR]
     noise = ROUNDOFF_COMPRESSION * inv_dx
@@ -463,12 +476,14 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         Uo[AREG][c, r] = _rk(U0[AREG][c, r], U[AREG][c, r], L_areg, dtr, w0, w1, first) if m else U[AREG][c, r]
         Uo[NGP][c, r] = _rk(U0[NGP][c, r], U[NGP][c, r], L_ng, dtr, w0, w1, first) if m else U[NGP][c, r]
         Uo[EHS][c, r] = _rk(U0[EHS][c, r], U[EHS][c, r], L_ehs, dtr, w0, w1, first) if m else U[EHS][c, r]
+    # relaxation (physics.md 4.3): the relaxed pressure, then the relaxed state
+    for r in range(nl):
+        pr_row[r] = relax_pressure(Uo[A_S][c, r], Uo[ARES][c, r], Uo[AREG][c, r], g1, pi1, g2, pi2)
     for r in range(nl):
         n_a, n_ars, n_arg, n_mom = Uo[A_S][c, r], Uo[ARS][c, r], Uo[ARG][c, r], Uo[MOM][c, r]
         n_ene, n_ares, n_areg = Uo[ENE][c, r], Uo[ARES][c, r], Uo[AREG][c, r]
-        # relaxation (physics.md 4.3)
-        code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell(
-            n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, g1, pi1, g2, pi2)
+        code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell_from(
+            n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, pr_row[r], g1, pi1, g2, pi2)
         m = mask[r]
         prev = fcode[r]
         first_fail = prev == OK and code != OK
