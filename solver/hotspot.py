@@ -13,7 +13,7 @@ import math
 from numba import njit
 
 from .flags import INLINE
-from .vmath import cbrt, exp, log
+from .vmath import exp, log
 
 FOUR_PI = 4.0 * math.pi
 THIRD = 1.0 / 3.0

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from flowcases import config, crossing, front_speed, run
-from pipeline.simulate import deterministic_dataset
+from flowcases import crossing, front_speed, run
 from solver.configuration import configuration_energy, configuration_pressure
 from solver.eos import hugoniot_temperature
 from solver.hotspot import arrhenius_rate, pore_surface_temperature, shell_phi
