@@ -46,7 +46,8 @@ def hugoniot_volume_ratio(p, p0, gamma, p_inf):
 
 @njit(**INLINE)
 def hugoniot_temperature(p, p0, rho0, gamma, p_inf, cv):
-    """Temperature on the phase Hugoniot from (p0, rho0) to p: T = (p + pi) v_H(p)/((g - 1) cv) (physics.md 5.3)."""
+    """Temperature on the phase Hugoniot from (p0, rho0) to p: T = (p + pi) v_H(p)/((g - 1) cv)
+    (physics.md 5.3)."""
     v = hugoniot_volume_ratio(p, p0, gamma, p_inf) * (1.0 / rho0)  # invariant reciprocals: hoisted
     return (p + p_inf) * v * (1.0 / ((gamma - 1.0) * cv))
 

@@ -310,15 +310,15 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                 stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
                       bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Uc = Uc, Ua
-                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c,
-                             beta_ok, prm)
+                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax,
+                             beta_c, beta_ok, prm)
             else:
                 stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
                       bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Ub = Ub, Ua
                 Wa, Wb = Wb, Wa
-                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c,
-                             beta_ok, prm)
+                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax,
+                             beta_c, beta_ok, prm)
             for r in range(nl):
                 if mask[r]:
                     t[r] = target if land[r] else t[r] + dt[r]

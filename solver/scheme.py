@@ -55,8 +55,8 @@ def relax_pressure(a1, ares, areg, g1, pi1, g2, pi2):
 @njit(**INLINE)
 def relax_cell(a1, ars, arg, mom, ene, ares, areg, g1, pi1, g2, pi2):
     """relax_cell_from with the relaxed pressure computed here (see there)."""
-    return relax_cell_from(a1, ars, arg, mom, ene, ares, areg, relax_pressure(a1, ares, areg, g1, pi1, g2, pi2),
-                           g1, pi1, g2, pi2)
+    pr = relax_pressure(a1, ares, areg, g1, pi1, g2, pi2)
+    return relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2)
 
 
 @njit(**INLINE)
@@ -78,10 +78,10 @@ def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
     Notes
     -----
     Divisions are the slowest vector instructions (~16 cycles per 8 lanes), so the cell takes three:
-    the root of the quadratic (relax_pressure); Q = 1/(D_1 D_m rho), whose products with the other two factors give
-    1/D_1 (the relaxed fraction alpha_1 = N_1/D_1), 1/D_m (the mixture pressure, written over the common
-    denominator D_1) and 1/rho; and V = 1/(alpha_1 alpha_2 alpha_1 rho_1), which gives both phase densities
-    and 1/(alpha_s rho_s).  The products stay far inside the double range (~1e23 in the HMX bed).
+    the root of the quadratic (relax_pressure); Q = 1/(D_1 D_m rho), whose products with the other two
+    factors give 1/D_1 (the relaxed fraction alpha_1 = N_1/D_1), 1/D_m (the mixture pressure, written over
+    the common denominator D_1) and 1/rho; and V = 1/(alpha_1 alpha_2 alpha_1 rho_1), which gives both phase
+    densities and 1/(alpha_s rho_s).  The products stay far inside the double range (~1e23 in the HMX bed).
     """
     finite = (math.isfinite(a1) and math.isfinite(ares) and math.isfinite(areg) and math.isfinite(mom)
               and math.isfinite(ene))
@@ -352,7 +352,8 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     is failed (status, cell, time; ``mask`` cleared) and, as in a sequential sweep, its cells from the
     failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
-    ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at the two boundary faces.
+    ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at
+    the two boundary faces.
     F (NFLUX rows of (faces, lanes): the face fluxes), S (NPRIM rows of (2, lanes): slopes),
     WL, WR, HW, heat, dv, fcode, fcell, smx are per-lane scratch.  ``beta_cache`` (x, lanes) holds beta_s of
     the primitives ``Wi`` in the cells j where ``beta_ok[j]`` is set (by ``integrate.hotspot_step``); only
