@@ -392,8 +392,11 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
     T_ig : thresholds (K) of the residence-time accumulators.
     threads : > 1 runs independent realization blocks on Numba threads (bits are unchanged); capped at
         the number of threads Numba was started with.
-    block : realizations per threaded work item (default: equal items of at most LANES realizations, a
-        multiple of ``threads`` of them; handed out one at a time).
+    block : realizations per threaded work item (default: equal items of at most LANES realizations,
+        rounded up to whole vectors, a multiple of ``threads`` of them; handed out one at a time).
+
+    The batch is padded to whole SIMD vectors (state.VECTOR_LANES) with copies of its last realization;
+    the copies are dropped from every output.
     """
     U_in = np.ascontiguousarray(U, dtype=np.float64)
     n_real = U_in.shape[2]
