@@ -65,8 +65,8 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
     with the same arithmetic: a lane stops iterating when its own step is below tolerance); rate by 6.1.
     time_above += dt where T_ps > T_ig and the longest contiguous interval is tracked per
     (threshold, cell, realization).  Only lanes with ``mask`` True change.  ``hs`` (HS_ROWS arrays of lanes) is
-    scratch.  The radii, Rdot, beta_s and Newton passes run only for cells where some lane needs them
-    (E_hs > 0, compaction): skipping a pass changes no lane's value.  beta_s of the cells where it was
+    scratch.  The radii, Rdot and beta_s pass runs only in cells where some lane has E_hs > 0, the Newton
+    pass only where some lane needs it: skipping a pass changes no lane's value.  beta_s of the cells where it was
     computed is left in ``beta_cache`` (flagged in ``beta_ok``) for the first stage of the next step, which
     starts from these primitives (scheme.stage).
     """

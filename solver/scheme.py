@@ -126,6 +126,37 @@ def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
     return code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, not reset
 
 
+@njit(**INLINE)
+def _store_relaxed(U, Wi, Wo, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rho, inv_ars, cf, skip, fcode,
+                   fcell, skips, smax):
+    """Book-keeping of the relaxation of cell c (interior index j) in lane r, shared by relax_all and the
+    time steps.
+
+    The lane's first failure (``fcode``, ``fcell``) and its energy-reset skips are recorded.  Where the
+    lane steps (``m``), has not failed yet and relaxes admissibly, the relaxed alpha_s and phase energies
+    go into U (which holds the unrelaxed state otherwise), its primitives into Wo (otherwise those of Wi)
+    and its wave speed |u| + c_f into the running maximum ``smax``.
+    """
+    prev = fcode[r]
+    first_fail = prev == OK and code != OK
+    fcode[r] = code if first_fail else prev
+    fcell[r] = j if first_fail else fcell[r]
+    ok = m and prev == OK and code == OK
+    skips[r] += 1 if (ok and skip) else 0
+    U[A_S][c, r] = a1n if ok else U[A_S][c, r]
+    U[ARES][c, r] = ares if ok else U[ARES][c, r]
+    U[AREG][c, r] = areg if ok else U[AREG][c, r]
+    Wo[W_A][c, r] = a1n if ok else Wi[W_A][c, r]
+    Wo[W_RS][c, r] = rs if ok else Wi[W_RS][c, r]
+    Wo[W_RG][c, r] = rg if ok else Wi[W_RG][c, r]
+    Wo[W_U][c, r] = u if ok else Wi[W_U][c, r]
+    Wo[W_P][c, r] = p if ok else Wi[W_P][c, r]
+    Wo[W_NG][c, r] = U[NGP][c, r] * inv_rho if ok else Wi[W_NG][c, r]
+    Wo[W_EHS][c, r] = U[EHS][c, r] * inv_ars if ok else Wi[W_EHS][c, r]
+    s = abs(u) + cf
+    smax[r] = s if (ok and s > smax[r]) else smax[r]
+
+
 @njit(**KERNEL)
 def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, fcell, prm):
     """Relaxation pass over every interior cell, in place, then primitives and max wave speed.
@@ -148,24 +179,8 @@ def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, f
             code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell(
                 U[A_S][i, r], ars, arg, U[MOM][i, r], U[ENE][i, r], U[ARES][i, r], U[AREG][i, r],
                 g1, pi1, g2, pi2)
-            prev = fcode[r]
-            first = prev == OK and code != OK
-            fcode[r] = code if first else prev
-            fcell[r] = i - NG if first else fcell[r]
-            ok = mask[r] and prev == OK and code == OK
-            skips[r] += 1 if (ok and skip) else 0
-            U[A_S][i, r] = a1n if ok else U[A_S][i, r]
-            U[ARES][i, r] = ares_n if ok else U[ARES][i, r]
-            U[AREG][i, r] = areg_n if ok else U[AREG][i, r]
-            W[W_A][i, r] = a1n if ok else W[W_A][i, r]
-            W[W_RS][i, r] = rs if ok else W[W_RS][i, r]
-            W[W_RG][i, r] = rg if ok else W[W_RG][i, r]
-            W[W_U][i, r] = u if ok else W[W_U][i, r]
-            W[W_P][i, r] = p if ok else W[W_P][i, r]
-            W[W_NG][i, r] = U[NGP][i, r] * inv_rho if ok else W[W_NG][i, r]
-            W[W_EHS][i, r] = U[EHS][i, r] * inv_ars if ok else W[W_EHS][i, r]
-            s = abs(u) + cf
-            smax[r] = s if (ok and s > smax[r]) else smax[r]
+            _store_relaxed(U, W, W, i, i - NG, r, mask[r], code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho,
+                           inv_ars, cf, skip, fcode, fcell, skips, smax)
     for r in range(nl):
         if mask[r] and fcode[r] != OK:
             _fail(status, fail_cell, fail_time, r, fcode[r], fcell[r], t[r])
@@ -485,25 +500,8 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         n_ene, n_ares, n_areg = Uo[ENE][c, r], Uo[ARES][c, r], Uo[AREG][c, r]
         code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell_from(
             n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, pr_row[r], g1, pi1, g2, pi2)
-        m = mask[r]
-        prev = fcode[r]
-        first_fail = prev == OK and code != OK
-        fcode[r] = code if first_fail else prev
-        fcell[r] = j if first_fail else fcell[r]
-        ok = m and prev == OK and code == OK
-        skips[r] += 1 if (ok and skip) else 0
-        Uo[A_S][c, r] = a1n if ok else n_a
-        Uo[ARES][c, r] = ares_n if ok else n_ares
-        Uo[AREG][c, r] = areg_n if ok else n_areg
-        Wo[W_A][c, r] = a1n if ok else Wi[W_A][c, r]
-        Wo[W_RS][c, r] = rs if ok else Wi[W_RS][c, r]
-        Wo[W_RG][c, r] = rg if ok else Wi[W_RG][c, r]
-        Wo[W_U][c, r] = u if ok else Wi[W_U][c, r]
-        Wo[W_P][c, r] = pn if ok else Wi[W_P][c, r]
-        Wo[W_NG][c, r] = Uo[NGP][c, r] * inv_rho if ok else Wi[W_NG][c, r]
-        Wo[W_EHS][c, r] = Uo[EHS][c, r] * inv_ars if ok else Wi[W_EHS][c, r]
-        s = abs(u) + cf
-        smx[r] = s if (ok and s > smx[r]) else smx[r]
+        _store_relaxed(Uo, Wi, Wo, c, j, r, mask[r], code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars,
+                       cf, skip, fcode, fcell, skips, smx)
 
 
 @njit(**ALLOCATING)
