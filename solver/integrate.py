@@ -230,12 +230,11 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     nq = len(TRACKED)
     dx = prm.dx
     second = prm.order == 2
-    # conserved states: Ua is the state at the start of a step, Ub after stage 1, Uc after stage 2
+    # conserved states: Ua at the start of a step, Ub after stage 1 and (in place) after stage 2; one
+    # primitive buffer, updated in place by every stage (scheme.stage)
     Ua = conserved_buffers(nxg, nl)
     Ub = conserved_buffers(nxg, nl)
-    Uc = conserved_buffers(nxg, nl)
     Wa = primitive_buffers(nxg, nl)
-    Wb = primitive_buffers(nxg, nl)
     F, S, WL, WR, HW = face_buffers(nx, nl)
     heat = np.zeros(nl)
     dvs = np.zeros(nl)
@@ -305,18 +304,17 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                 break
             if second:
                 # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
-                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
+                stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
                       bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
-                stage(Ua, Ub, Uc, Wb, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
+                stage(Ua, Ub, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
                       bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
-                Ua, Uc = Uc, Ua
+                Ua, Ub = Ub, Ua
                 hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax,
                              beta_c, beta_ok, prm)
             else:
-                stage(Ua, Ua, Ub, Wa, Wb, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
+                stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
                       bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Ub = Ub, Ua
-                Wa, Wb = Wb, Wa
                 hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax,
                              beta_c, beta_ok, prm)
             for r in range(nl):
@@ -478,10 +476,9 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
     beta_ok = np.zeros(nx, dtype=np.int8)
     if part == "stage":
         F, S, WL, WR, HW = face_buffers(nx, nl)
-        stage(U, U, tuple(f(nxg, nl) for _ in range(NVAR)), W, tuple(f(nxg, nl) for _ in range(NPRIM)),
-              0.0, f(nl), mask, f(nl), status, ints[0], f(nl), f(nl), ints[1], f(nx, nl), f(nx, nl),
-              f(len(TRACKED), 2, nl), 0.5, F, S, WL, WR, HW, f(nl), f(nl), ints[2], ints[3], f(nl), f(nx, nl),
-              beta_ok, prm)
+        stage(U, tuple(f(nxg, nl) for _ in range(NVAR)), W, 0.0, f(nl), mask, f(nl), status, ints[0], f(nl),
+              f(nl), ints[1], f(nx, nl), f(nx, nl), f(len(TRACKED), 2, nl), 0.5, F, S, WL, WR, HW, f(nl), f(nl),
+              ints[2], ints[3], f(nl), f(nx, nl), beta_ok, prm)
         return
     conserved_buffers(nxg, nl)
     primitive_buffers(nxg, nl)

@@ -13,9 +13,8 @@ in the batch.
 One stage (physics.md 4.2-4.4) is two sweeps.  Over the faces: at face f the face states are
 reconstructed (MUSCL; the limited slope of each cell is computed once and carried to the next face) and
 the HLLC flux is computed into row f of the flux arrays of the block (~0.5 MB, in the L2 cache).  Over
-the cells: each is updated from its two face fluxes and relaxed at once (physics.md 4.3), writing the
-next stage's conserved state and primitives into separate buffers.  No dU/dt array, no separate
-relaxation pass.  (A single fused sweep, updating cell f-1 right after face f from a two-face ring
+the cells: each is updated from its two face fluxes and relaxed at once (physics.md 4.3), in place (the
+face sweep has read every old primitive already).  No dU/dt array, no separate relaxation pass.  (A single fused sweep, updating cell f-1 right after face f from a two-face ring
 buffer, was measured 10 % slower: its loops keep ~60 arrays live at once, and their addresses spill.)
 """
 import math
@@ -127,15 +126,15 @@ def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
 
 
 @njit(**INLINE)
-def _store_relaxed(U, Wi, Wo, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rho, inv_ars, cf, skip, fcode,
-                   fcell, skips, smax):
+def _store_relaxed(U, W, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rho, inv_ars, cf, skip, fcode, fcell,
+                   skips, smax):
     """Book-keeping of the relaxation of cell c (interior index j) in lane r, shared by relax_all and the
     time steps.
 
     The lane's first failure (``fcode``, ``fcell``) and its energy-reset skips are recorded.  Where the
     lane steps (``m``), has not failed yet and relaxes admissibly, the relaxed alpha_s and phase energies
-    go into U (which holds the unrelaxed state otherwise), its primitives into Wo (otherwise those of Wi)
-    and its wave speed |u| + c_f into the running maximum ``smax``.
+    go into U (which holds the unrelaxed state otherwise), its primitives into W (which keeps the old
+    primitives otherwise) and its wave speed |u| + c_f into the running maximum ``smax``.
     """
     prev = fcode[r]
     first_fail = prev == OK and code != OK
@@ -146,13 +145,13 @@ def _store_relaxed(U, Wi, Wo, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, i
     U[A_S][c, r] = a1n if ok else U[A_S][c, r]
     U[ARES][c, r] = ares if ok else U[ARES][c, r]
     U[AREG][c, r] = areg if ok else U[AREG][c, r]
-    Wo[W_A][c, r] = a1n if ok else Wi[W_A][c, r]
-    Wo[W_RS][c, r] = rs if ok else Wi[W_RS][c, r]
-    Wo[W_RG][c, r] = rg if ok else Wi[W_RG][c, r]
-    Wo[W_U][c, r] = u if ok else Wi[W_U][c, r]
-    Wo[W_P][c, r] = p if ok else Wi[W_P][c, r]
-    Wo[W_NG][c, r] = U[NGP][c, r] * inv_rho if ok else Wi[W_NG][c, r]
-    Wo[W_EHS][c, r] = U[EHS][c, r] * inv_ars if ok else Wi[W_EHS][c, r]
+    W[W_A][c, r] = a1n if ok else W[W_A][c, r]
+    W[W_RS][c, r] = rs if ok else W[W_RS][c, r]
+    W[W_RG][c, r] = rg if ok else W[W_RG][c, r]
+    W[W_U][c, r] = u if ok else W[W_U][c, r]
+    W[W_P][c, r] = p if ok else W[W_P][c, r]
+    W[W_NG][c, r] = U[NGP][c, r] * inv_rho if ok else W[W_NG][c, r]
+    W[W_EHS][c, r] = U[EHS][c, r] * inv_ars if ok else W[W_EHS][c, r]
     s = abs(u) + cf
     smax[r] = s if (ok and s > smax[r]) else smax[r]
 
@@ -179,7 +178,7 @@ def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, f
             code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell(
                 U[A_S][i, r], ars, arg, U[MOM][i, r], U[ENE][i, r], U[ARES][i, r], U[AREG][i, r],
                 g1, pi1, g2, pi2)
-            _store_relaxed(U, W, W, i, i - NG, r, mask[r], code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho,
+            _store_relaxed(U, W, i, i - NG, r, mask[r], code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho,
                            inv_ars, cf, skip, fcode, fcell, skips, smax)
     for r in range(nl):
         if mask[r] and fcode[r] != OK:
@@ -344,18 +343,28 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
 
 
 @njit(**INLINE)
-def _rk(u0, u, rate, dt, w0, w1, first):
-    """SSP-RK2 combination: u + dt L (first stage or Euler) or w0 u0 + w1 (u + dt L) (physics.md 4.4)."""
-    return u + dt * rate if first else w0 * u0 + w1 * (u + dt * rate)
+def _rk_store(un, us, c, r, rate, dt, w0, w1, first, m):
+    """SSP-RK2 combination into us[c, r] (physics.md 4.4): u + dt L with u = un[c, r] (first stage or
+    Euler), or w0 un + w1 (u + dt L) with u = us[c, r] (second stage, in place); lanes with ``m`` False
+    get u."""
+    u0 = un[c, r]
+    u = u0 if first else us[c, r]
+    v = u + dt * rate if first else w0 * u0 + w1 * (u + dt * rate)
+    us[c, r] = v if m else u
 
 
 @njit(**KERNEL)
-def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips, div_prev,
-          div_out, bflux, bw, F, S, WL, WR, HW, heat, dv, fcode, fcell, smx, beta_cache, beta_ok, prm):
-    """One explicit stage Uo = w0 U0 + (1 - w0) (U + dt L(U)), relaxed, with primitives Wo.
+def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips, div_prev, div_out, bflux,
+          bw, F, S, WL, WR, HW, heat, dv, fcode, fcell, smx, beta_cache, beta_ok, prm):
+    """One explicit stage, relaxed: Us = Un + dt L(Un) (``w0`` = 0: the Euler step and the first SSP-RK2
+    stage) or Us <- w0 Un + (1 - w0) (Us + dt L(Us)) in place (``w0`` = 0.5: the second, Heun, stage).
 
-    ``w0`` = 0 is the Euler step and the first SSP-RK2 stage, 0.5 the second (Heun) stage.  L(U) is the
-    semi-discrete right-hand side of physics.md 4.2 from the primitives ``Wi`` of U (ghosts filled):
+    ``Un`` is the state at the start of the step; ``W`` holds the primitives of the stage's input on entry
+    and those of its output on return.  The updates are in place because every cell is updated only after
+    all face fluxes have been computed, from its own old values: no third conserved buffer and no second
+    primitive buffer, which keeps a block's working set in the L2 cache (measured: ~14 % of the grind
+    time on the paper grid).  L(U) is the semi-discrete right-hand side of physics.md 4.2 from the
+    primitives ``W`` of U (ghosts filled):
     HLLC fluxes of first-order cell values or MUSCL-reconstructed primitives, the non-conservative
     alpha_s and phase-energy terms, and (when enabled) the pore-wall heating beta_s Rdot 4 pi R^2 N_g of
     5.5 into alpha_s rho_s E_hs.  Each updated cell is relaxed at once (physics.md 4.3).
@@ -363,7 +372,7 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     States are tuples of (x, lane) arrays, one per variable (``state.py`` order): each row that a lane
     loop writes is its own allocation, which with ``noalias`` spares LLVM every run-time overlap check.
 
-    Lanes with ``mask`` False copy U into Uo and Wi into Wo.  A lane whose relaxed state is inadmissible
+    Lanes with ``mask`` False get Us = U and keep W.  A lane whose relaxed state is inadmissible
     is failed (status, cell, time; ``mask`` cleared) and, as in a sequential sweep, its cells from the
     failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
@@ -371,12 +380,12 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     the two boundary faces.
     F (NFLUX rows of (faces, lanes): the face fluxes), S (NPRIM rows of (2, lanes): slopes),
     WL, WR, HW, heat, dv, fcode, fcell, smx are per-lane scratch.  ``beta_cache`` (x, lanes) holds beta_s of
-    the primitives ``Wi`` in the cells j where ``beta_ok[j]`` is set (by ``integrate.hotspot_step``); only
-    the first stage of a step, whose ``Wi`` those are, reads it.
+    the primitives ``W`` in the cells j where ``beta_ok[j]`` is set (by ``integrate.hotspot_step``); only
+    the first stage of a step, whose input primitives those are, reads it.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
-    nx = U[A_S].shape[0] - 2 * NG
-    nl = U[A_S].shape[1]
+    nx = Un[A_S].shape[0] - 2 * NG
+    nl = Un[A_S].shape[1]
     inv_dx = 1.0 / prm.dx
     hugoniot = prm.star == 1
     hot = prm.hotspot == 1
@@ -392,10 +401,10 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
         smx[r] = 0.0
     if prm.order == 2:
         # half slopes of the ghost cell left of face 0, into the "previous face" row
-        _face_states(Wi, NG - 1, WL, WR, S, 1, prm.order, prm.limiter)
+        _face_states(W, NG - 1, WL, WR, S, 1, prm.order, prm.limiter)
     for f in range(nx + 1):
         cur = f % 2
-        _face_states(Wi, f + NG, WL, WR, S, cur, prm.order, prm.limiter)
+        _face_states(W, f + NG, WL, WR, S, cur, prm.order, prm.limiter)
         fixed = False
         s_fixed = 0.0
         if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
@@ -419,7 +428,7 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
     # the cells in order, each from its two face fluxes (a failing lane keeps, as in a sequential sweep,
     # the unrelaxed update from its first failing cell on)
     for j in range(nx):
-        _update_cell(U0, U, Uo, Wi, Wo, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
+        _update_cell(Un, Us, W, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
                      div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
                      prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok,
                      HW[HW_LEFT])  # the HLLC scratch is free during the cell sweep
@@ -429,15 +438,16 @@ def stage(U0, U, Uo, Wi, Wo, w0, dt, mask, t, status, fail_cell, fail_time, smax
             if fcode[r] != OK:
                 _fail(status, fail_cell, fail_time, r, fcode[r], fcell[r], t[r])
                 mask[r] = False
-    fill_ghosts(Wo, prm)
+    fill_ghosts(W, prm)
 
 
 @njit(**INLINE)
-def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out,
-                 average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0,
-                 g1, pi1, g2, pi2, beta_cache, beta_ok, pr_row):
-    """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right);
-    ``pr_row`` (lanes) is scratch."""
+def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out, average_div, F,
+                 heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0, g1, pi1, g2, pi2,
+                 beta_cache, beta_ok, pr_row):
+    """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right),
+    in place in Us and W (stage); the stage's input state is Un (``first``) or Us.  ``pr_row`` (lanes) is
+    scratch."""
     nl = dt.shape[0]
     us = F[F_USTAR]
     noise = ROUNDOFF_COMPRESSION * inv_dx
@@ -452,23 +462,23 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         # step, which left beta_s of this cell in beta_cache: the same bits, without two logarithms and
         # two exponentials per lane
         for r in range(nl):
-            h = compaction_heating(beta_cache[j, r], dv[r], Wi[W_A][c, r], Wi[W_P][c, r], g1, pi1, g2, pi2)
+            h = compaction_heating(beta_cache[j, r], dv[r], W[W_A][c, r], W[W_P][c, r], g1, pi1, g2, pi2)
             heat[r] = h if dv[r] < -noise * smax[r] else 0.0
     elif hot and n_compressed > 0:
         # pore-wall heating only under compaction (physics.md 5.4, 5.5) that is not round-off
         # (hotspot.ROUNDOFF_COMPRESSION); the pass is skipped when no lane compresses
         for r in range(nl):
-            a = Wi[W_A][c, r]
-            beta = configuration_pressure_c(a, Wi[W_RS][c, r], A_B, m_B, n_B, a0_B, g0, dg0)
-            h = compaction_heating(beta, dv[r], a, Wi[W_P][c, r], g1, pi1, g2, pi2)
+            a = W[W_A][c, r]
+            beta = configuration_pressure_c(a, W[W_RS][c, r], A_B, m_B, n_B, a0_B, g0, dg0)
+            h = compaction_heating(beta, dv[r], a, W[W_P][c, r], g1, pi1, g2, pi2)
             heat[r] = h if dv[r] < -noise * smax[r] else 0.0
     else:
         for r in range(nl):
             heat[r] = 0.0
     for r in range(nl):
         du = us[fr, r] - us[fl, r]
-        a = Wi[W_A][c, r]
-        p = Wi[W_P][c, r]
+        a = W[W_A][c, r]
+        p = W[W_P][c, r]
         dtr = dt[r]
         # semi-discrete right-hand side (physics.md 4.2) and the RK combination
         L_a = -(F[A_S][fr, r] - F[A_S][fl, r] - a * du) * inv_dx
@@ -480,28 +490,28 @@ def _update_cell(U0, U, Uo, Wi, Wo, c, j, fl, fr, w0, w1, first, dt, mask, skips
         L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
         L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
         L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
-        # the update goes to Uo (masked lanes keep U); the relaxation reads it back in a loop of its own,
-        # which keeps fewer arrays live per loop
+        # the update goes to Us (masked lanes get the stage's input); the relaxation reads it back in a loop
+        # of its own, which keeps fewer arrays live per loop
         m = mask[r]
-        Uo[A_S][c, r] = _rk(U0[A_S][c, r], U[A_S][c, r], L_a, dtr, w0, w1, first) if m else U[A_S][c, r]
-        Uo[ARS][c, r] = _rk(U0[ARS][c, r], U[ARS][c, r], L_ars, dtr, w0, w1, first) if m else U[ARS][c, r]
-        Uo[ARG][c, r] = _rk(U0[ARG][c, r], U[ARG][c, r], L_arg, dtr, w0, w1, first) if m else U[ARG][c, r]
-        Uo[MOM][c, r] = _rk(U0[MOM][c, r], U[MOM][c, r], L_mom, dtr, w0, w1, first) if m else U[MOM][c, r]
-        Uo[ENE][c, r] = _rk(U0[ENE][c, r], U[ENE][c, r], L_ene, dtr, w0, w1, first) if m else U[ENE][c, r]
-        Uo[ARES][c, r] = _rk(U0[ARES][c, r], U[ARES][c, r], L_ares, dtr, w0, w1, first) if m else U[ARES][c, r]
-        Uo[AREG][c, r] = _rk(U0[AREG][c, r], U[AREG][c, r], L_areg, dtr, w0, w1, first) if m else U[AREG][c, r]
-        Uo[NGP][c, r] = _rk(U0[NGP][c, r], U[NGP][c, r], L_ng, dtr, w0, w1, first) if m else U[NGP][c, r]
-        Uo[EHS][c, r] = _rk(U0[EHS][c, r], U[EHS][c, r], L_ehs, dtr, w0, w1, first) if m else U[EHS][c, r]
+        _rk_store(Un[A_S], Us[A_S], c, r, L_a, dtr, w0, w1, first, m)
+        _rk_store(Un[ARS], Us[ARS], c, r, L_ars, dtr, w0, w1, first, m)
+        _rk_store(Un[ARG], Us[ARG], c, r, L_arg, dtr, w0, w1, first, m)
+        _rk_store(Un[MOM], Us[MOM], c, r, L_mom, dtr, w0, w1, first, m)
+        _rk_store(Un[ENE], Us[ENE], c, r, L_ene, dtr, w0, w1, first, m)
+        _rk_store(Un[ARES], Us[ARES], c, r, L_ares, dtr, w0, w1, first, m)
+        _rk_store(Un[AREG], Us[AREG], c, r, L_areg, dtr, w0, w1, first, m)
+        _rk_store(Un[NGP], Us[NGP], c, r, L_ng, dtr, w0, w1, first, m)
+        _rk_store(Un[EHS], Us[EHS], c, r, L_ehs, dtr, w0, w1, first, m)
     # relaxation (physics.md 4.3): the relaxed pressure, then the relaxed state
     for r in range(nl):
-        pr_row[r] = relax_pressure(Uo[A_S][c, r], Uo[ARES][c, r], Uo[AREG][c, r], g1, pi1, g2, pi2)
+        pr_row[r] = relax_pressure(Us[A_S][c, r], Us[ARES][c, r], Us[AREG][c, r], g1, pi1, g2, pi2)
     for r in range(nl):
-        n_a, n_ars, n_arg, n_mom = Uo[A_S][c, r], Uo[ARS][c, r], Uo[ARG][c, r], Uo[MOM][c, r]
-        n_ene, n_ares, n_areg = Uo[ENE][c, r], Uo[ARES][c, r], Uo[AREG][c, r]
+        n_a, n_ars, n_arg, n_mom = Us[A_S][c, r], Us[ARS][c, r], Us[ARG][c, r], Us[MOM][c, r]
+        n_ene, n_ares, n_areg = Us[ENE][c, r], Us[ARES][c, r], Us[AREG][c, r]
         code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell_from(
             n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, pr_row[r], g1, pi1, g2, pi2)
-        _store_relaxed(Uo, Wi, Wo, c, j, r, mask[r], code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars,
-                       cf, skip, fcode, fcell, skips, smx)
+        _store_relaxed(Us, W, c, j, r, mask[r], code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf,
+                       skip, fcode, fcell, skips, smx)
 
 
 @njit(**ALLOCATING)
