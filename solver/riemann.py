@@ -59,18 +59,25 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     equivalent forms U*_K S_M + (0, P*, P* S_M) for the same reason; the phase energies, which are not
     conserved, use F_K + S_K (U*_K - U_K) (physics.md 4.2).
 
-    The flux is the composition of three kernels, which the time loop (scheme._face_fluxes) runs as three
-    lane loops: wave speeds (``hllc_waves``), the logarithm of the star density ratio
-    (``hllc_log_ratio``) and the star state and fluxes (``hllc_star_flux``).  Each is branch-free so that
-    the loops over realizations vectorise: the upwind side and the star-region state are evaluated and
-    selected, never branched on (the unused star state of a supersonic face may be inf/NaN; it is
+    The flux is the composition of four kernels, which the time loop (scheme._face_fluxes) runs as three
+    lane loops: wave speeds (``hllc_waves``) and the upwind side's state (``hllc_upwind``), the logarithm
+    of the star density ratio, and the star state and fluxes (``hllc_star_flux``).  Each is branch-free so
+    that the loops over realizations vectorise: the upwind side and the star-region state are evaluated
+    and selected, never branched on (the unused star state of a supersonic face may be inf/NaN; it is
     discarded by the selects).
     """
     left, sL, sR, sM, inv_SsM = hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2,
                                            fixed, s_fixed)
-    log_ratio = hllc_log_ratio(left, uL, uR, sL, sR, inv_SsM)
-    return hllc_star_flux(left, aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, sL, sR, sM,
-                          inv_SsM, log_ratio, g1, pi1, g2, pi2, hugoniot)
+    S, star, ratio = hllc_upwind(left, uL, uR, sL, sR, inv_SsM)
+    a = aL if left else aR
+    rs = rsL if left else rsR
+    rg = rgL if left else rgR
+    u = uL if left else uR
+    p = pL if left else pR
+    ng = ngL if left else ngR
+    eh = ehL if left else ehR
+    return hllc_star_flux(a, rs, rg, u, p, ng, eh, S, star, sM, inv_SsM, ratio, log(ratio), g1, pi1, g2, pi2,
+                          hugoniot)
 
 
 @njit(**INLINE)
@@ -104,36 +111,32 @@ def hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fix
 
 
 @njit(**INLINE)
-def hllc_log_ratio(left, uL, uR, sL, sR, inv_SsM):
-    """ln(rho_K*/rho_K) = ln((S_K - u_K)/(S_K - S_M)), shared by both phases' star states."""
+def hllc_upwind(left, uL, uR, sL, sR, inv_SsM):
+    """(S_K, star, rho_K*/rho_K) of the upwind side K of the contact: its wave speed, whether the face lies
+    in its star region, and the star density ratio (S_K - u_K)/(S_K - S_M) shared by both phases."""
     S = sL if left else sR
     u = uL if left else uR
-    return log((S - u) * inv_SsM)
+    star = (sL < 0.0) if left else (sR > 0.0)
+    return S, star, (S - u) * inv_SsM
 
 
 @njit(**INLINE)
-def hllc_star_flux(left, aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, sL, sR, sM, inv_SsM,
-                   log_ratio, g1, pi1, g2, pi2, hugoniot):
-    """The upwind physical flux or the star flux F* = F + S (U* - U) of the upwind side (physics.md 4.2)."""
+def hllc_star_flux(a, rs, rg, u, p, ng, eh, S, star, sM, inv_SsM, ratio, log_ratio, g1, pi1, g2, pi2,
+                   hugoniot):
+    """The physical flux of the upwind side K (primitives a .. eh, wave speed S), or its star flux
+    F* = F + S (U* - U) where ``star`` (physics.md 4.2); ``ratio`` = rho_K*/rho_K, ``log_ratio`` its
+    logarithm."""
     ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals: multiplications instead of divisions per face
     ig2 = 1.0 / (g2 - 1.0)
     # upwind side of the contact: its phase and total energies
-    a = aL if left else aR
-    ars = a * (rsL if left else rsR)
-    arg = (1.0 - a) * (rgL if left else rgR)
+    ars = a * rs
+    arg = (1.0 - a) * rg
     rho = ars + arg
-    u = uL if left else uR
-    p = pL if left else pR
     ares = a * (p + g1 * pi1) * ig1
     areg = (1.0 - a) * (p + g2 * pi2) * ig2
     rE = ares + areg + 0.5 * rho * u * u
-    S = sL if left else sR
-    ng = ngL if left else ngR
-    eh = ehL if left else ehR
 
     # star region on the upwind side of the contact
-    star = (sL < 0.0) if left else (sR > 0.0)
-    ratio = (S - u) * inv_SsM
     p_star = p + rho * (u - S) * (u - sM)
     rE_star = ((S - u) * rE - p * u + p_star * sM) * inv_SsM
     es = _star_phase_energy(a, p, ratio, log_ratio, g1, pi1, hugoniot)

@@ -26,10 +26,11 @@ from .configuration import configuration_constants, configuration_pressure_c
 from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
 from .relaxation import relaxed_pressure_e
-from .riemann import hllc_log_ratio, hllc_star_flux, hllc_waves
+from .riemann import hllc_star_flux, hllc_upwind, hllc_waves
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
-                    FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P, W_RG,
-                    W_RS, W_U)
+                    FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P,
+                    W_RG, W_RS, W_U)
+from .vmath import log
 
 # rows of the face-flux buffers (NFLUX arrays of (faces, lanes)): the NVAR fluxes (row A_S holds
 # u* alpha_upwind, the flux of the alpha_s update) and the face velocity u*
@@ -298,9 +299,11 @@ def _face_states(W, c, WL, WR, S, cur, order, limiter):
         _face_states_all(W, c, WL, WR, S, cur, False, False)
 
 
-# rows of the per-lane HLLC scratch (face_buffers): the wave fan, passed between the three lane loops
-HW_LEFT, HW_SL, HW_SR, HW_SM, HW_INV, HW_LOG = range(6)
-NHW = 6
+# rows of the per-lane HLLC scratch (face_buffers), passed between the three lane loops of a face: contact
+# speed, 1/(S_K - S_M), upwind wave speed S_K, star flag, rho_K*/rho_K and its logarithm, then the face
+# state of the upwind side K (HW_K + W_A ... HW_K + W_EHS)
+HW_SM, HW_INV, HW_S, HW_STAR, HW_RATIO, HW_LOG, HW_K = range(7)
+NHW = HW_K + NPRIM
 
 
 @njit(**INLINE)
@@ -308,28 +311,41 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
     """HLLC flux of every lane through one face from the face states WL, WR into row ``cur`` of F
     (physics.md 4.2; riemann.hllc_flux).
 
-    The flux is computed in three lane loops (wave speeds, the logarithm of the star density ratio, star
-    state and fluxes) with the fan kept in the scratch rows HW, instead of one.  The fused loop is one
-    dependency chain of ~300 cycles per vector (two divisions, a square root, a logarithm and two
-    exponentials in sequence) that fills the out-of-order window: it ran at ~1.1 instructions per cycle.
-    Shorter loops let the processor overlap the chains of successive vectors (measured: 16.0 -> 11.4 ns
-    per face and lane, the same bits).
+    The flux is computed in three lane loops (wave speeds and the upwind state, the logarithm of the star
+    density ratio, star state and fluxes) with the fan kept in the scratch rows HW, instead of one.  The
+    fused loop is one dependency chain of ~300 cycles per vector (two divisions, a square root, a logarithm
+    and two exponentials in sequence) that fills the out-of-order window: it ran at ~1.1 instructions per
+    cycle.  Shorter loops let the processor overlap the chains of successive vectors (measured: 16.0 ->
+    11.4 ns per face and lane, the same bits).
+
+    The upwind face state is selected in the first loop (into rows HW_K + k), where every face value but
+    n_g and E_hs also feeds the wave speeds.  Selected in the loop that uses it, each pair of loads feeding
+    only a select was merged by LLVM into one load from a per-lane choice of two addresses: a gather
+    instruction per primitive.
     """
     nl = WL[W_A].shape[0]
-    left, sl, sr, sm, inv, lg = HW[HW_LEFT], HW[HW_SL], HW[HW_SR], HW[HW_SM], HW[HW_INV], HW[HW_LOG]
+    sm, inv, sk, star, ratio, lg = HW[HW_SM], HW[HW_INV], HW[HW_S], HW[HW_STAR], HW[HW_RATIO], HW[HW_LOG]
     for r in range(nl):
-        lf, sl[r], sr[r], sm[r], inv[r] = hllc_waves(
-            WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r],
-            WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], g1, pi1, g2, pi2, fixed, s_fixed)
-        left[r] = 1.0 if lf else 0.0
+        aL, rsL, rgL, uL, pL = WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r]
+        aR, rsR, rgR, uR, pR = WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r]
+        lf, sL, sR, sm[r], iv = hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fixed,
+                                          s_fixed)
+        inv[r] = iv
+        sk[r], st, ratio[r] = hllc_upwind(lf, uL, uR, sL, sR, iv)
+        star[r] = 1.0 if st else 0.0
+        HW[HW_K + W_A][r] = aL if lf else aR
+        HW[HW_K + W_RS][r] = rsL if lf else rsR
+        HW[HW_K + W_RG][r] = rgL if lf else rgR
+        HW[HW_K + W_U][r] = uL if lf else uR
+        HW[HW_K + W_P][r] = pL if lf else pR
+        HW[HW_K + W_NG][r] = WL[W_NG][r] if lf else WR[W_NG][r]
+        HW[HW_K + W_EHS][r] = WL[W_EHS][r] if lf else WR[W_EHS][r]
     for r in range(nl):
-        lg[r] = hllc_log_ratio(left[r] > 0.0, WL[W_U][r], WR[W_U][r], sl[r], sr[r], inv[r])
+        lg[r] = log(ratio[r])
     for r in range(nl):
         fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_star_flux(
-            left[r] > 0.0,
-            WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r], WL[W_NG][r], WL[W_EHS][r],
-            WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], WR[W_NG][r], WR[W_EHS][r],
-            sl[r], sr[r], sm[r], inv[r], lg[r], g1, pi1, g2, pi2, hugoniot)
+            HW[HW_K + W_A][r], HW[HW_K + W_RS][r], HW[HW_K + W_RG][r], HW[HW_K + W_U][r], HW[HW_K + W_P][r],
+            HW[HW_K + W_NG][r], HW[HW_K + W_EHS][r], sk[r], star[r] > 0.0, sm[r], inv[r], ratio[r], lg[r], g1, pi1, g2, pi2, hugoniot)
         F[A_S][cur, r] = fa
         F[ARS][cur, r] = f1
         F[ARG][cur, r] = f2
@@ -431,7 +447,7 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
         _update_cell(Un, Us, W, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
                      div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
                      prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok,
-                     HW[HW_LEFT])  # the HLLC scratch is free during the cell sweep
+                     HW[HW_RATIO])  # the HLLC scratch is free during the cell sweep
     for r in range(nl):
         if mask[r]:
             smax[r] = smx[r]
@@ -540,5 +556,6 @@ def face_buffers(nx, nl):
          np.zeros((2, nl)), np.zeros((2, nl)))
     WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
-    HW = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+    HW = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+          np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     return F, S, WL, WR, HW
