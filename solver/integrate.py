@@ -6,6 +6,8 @@ from the first output time to the last with all its work arrays in cache.  Reali
 each has its own time step, its own status, its own accumulators, and its bits do not depend on the
 batch it is in (block width, lane position, thread count).
 """
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -22,15 +24,15 @@ from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL
 __all__ = ["TRACKED", "integrate", "integrate_block"]
 
 # rows of the per-lane scratch of hotspot_step
-HS_TC, HS_Y, HS_TPS, HS_R, HS_RE, HS_RDOT, HS_AH, HS_L, HS_C, HS_ACTIVE, HS_NEWTON, HS_V3 = range(12)
-HS_ROWS = 12
+HS_TC, HS_TPS, HS_R, HS_RE, HS_RDOT, HS_AH, HS_L, HS_C, HS_ACTIVE, HS_NEWTON, HS_V3 = range(11)
+HS_ROWS = 11
 
 
 @njit(**ALLOCATING)
 def hotspot_buffers(nl):
     """Per-lane scratch of hotspot_step: HS_ROWS separate (nl,) arrays (rows HS_*)."""
     return (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
-            np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+            np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
 
 
 @njit(**INLINE)
@@ -56,19 +58,21 @@ def accumulate_residence(j, T_ps, dt, mask, T_ig, time_above, run_above, longest
 
 
 @njit(**KERNEL)
-def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, longest_above, T_ps_max,
+def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_above, residence, T_ps_max,
                  E_hs_max, hs, smax, beta_cache, beta_ok, prm):
-    """Pore-surface temperature, rate and exact residence-time accumulators after one full step.
+    """Pore-surface temperature and exact residence-time accumulators after one full step.
 
     T_c on the solid Hugoniot (physics.md 5.3); Rdot from the stage-averaged face divergence (5.2);
     T_ps by the bracket-safe Newton of 5.6 (``hotspot.pore_surface_temperature``, run here lane by lane
-    with the same arithmetic: a lane stops iterating when its own step is below tolerance); rate by 6.1.
+    with the same arithmetic: a lane stops iterating when its own step is below tolerance).
     time_above += dt where T_ps > T_ig and the longest contiguous interval is tracked per
-    (threshold, cell, realization).  Only lanes with ``mask`` True change.  ``hs`` (HS_ROWS arrays of lanes) is
-    scratch.  The radii, Rdot and beta_s pass runs only in cells where some lane has E_hs > 0, the Newton
-    pass only where some lane needs it: skipping a pass changes no lane's value.  beta_s of the cells where it was
+    (threshold, cell, realization).  Only lanes with ``mask`` True change.  ``hs`` (HS_ROWS arrays of lanes)
+    is scratch.  The radii, Rdot and beta_s pass runs only in cells where some lane has E_hs > 0, the Newton
+    pass only where some lane needs it, the residence pass only where ``residence`` (int8 per cell) says
+    it can change something: skipping a pass changes no lane's value.  beta_s of the cells where it was
     computed is left in ``beta_cache`` (flagged in ``beta_ok``) for the first stage of the next step, which
-    starts from these primitives (scheme.stage).
+    starts from these primitives (scheme.stage).  The reaction rate (physics.md 6.1), a function of T_ps
+    and the primitives, is evaluated where it is recorded (record_frame), not at every step.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
     nx = W[W_A].shape[0] - 2 * NG
@@ -79,7 +83,6 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
     hot = prm.hotspot == 1
     g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
     T_c = hs[HS_TC]
-    Y = hs[HS_Y]
     Tps = hs[HS_TPS]
     R = hs[HS_R]
     Re = hs[HS_RE]
@@ -91,18 +94,16 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
     V3 = hs[HS_V3]
     inv_cv1 = 1.0 / prm.cv1
     use_newton = hs[HS_NEWTON]
+    T_low = math.inf  # the lowest threshold
+    for k in range(T_ig.shape[0]):
+        T_low = T_ig[k] if T_ig[k] < T_low else T_low
     for j in range(nx):
         c = j + NG
         n_hot = 0
         for r in range(nl):
-            a = W[W_A][c, r]
-            rs = W[W_RS][c, r]
-            rg = W[W_RG][c, r]
-            rho = a * rs + (1.0 - a) * rg
             tc = hugoniot_temperature(W[W_P][c, r], prm.p_ref, prm.rho_s_ref, g1, pi1, prm.cv1)
             T_c[r] = tc
             Tps[r] = tc
-            Y[r] = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
             e_hs = W[W_EHS][c, r]
             if hot:
                 E_hs_max[r] = e_hs if (mask[r] and e_hs > E_hs_max[r]) else E_hs_max[r]
@@ -155,19 +156,31 @@ def hotspot_step(W, div, dt, mask, T_ps, rate, T_ig, time_above, run_above, long
                         break
                 for r in range(nl):
                     Tps[r] = T_c[r] + A_h[r] * L[r] if use_newton[r] > 0.0 else Tps[r]
+        n_above = 0
+        n_masked = 0
         for r in range(nl):
             m = mask[r]
             t = Tps[r]
             T_ps[j, r] = t if m else T_ps[j, r]
-            rate[j, r] = arrhenius_rate(t, Y[r], prm.Z, prm.T_act) if m else rate[j, r]
             T_ps_max[j, r] = t if (m and t > T_ps_max[j, r]) else T_ps_max[j, r]
-        accumulate_residence(j, Tps, dt, mask, T_ig, time_above, run_above, longest_above)
+            n_above += 0 if t <= T_low else 1  # NaN counts as above: its cell is never skipped
+            n_masked += 0 if m else 1
+        # the residence pass changes nothing in a cell where no lane is above the lowest threshold and no
+        # lane has a run above one going (residence[j] == 0): skipped there.  residence[j] is cleared only
+        # when every lane has just reset its runs.
+        if n_above > 0 or residence[j] != 0:
+            accumulate_residence(j, Tps, dt, mask, T_ig, time_above, run_above, longest_above)
+            residence[j] = 1 if (n_above > 0 or n_masked > 0) else 0
 
 
 @njit(**KERNEL)
-def record_frame(frames, kf, field_ids, W, T_ps, rate, status, prm, r_out, n):
+def record_frame(frames, kf, field_ids, W, T_ps, status, prm, r_out, n):
     """Copy the requested fields (codes of state.py) of lanes 0..n-1 still ok into frame ``kf``,
-    realizations r_out..r_out+n-1 of ``frames``."""
+    realizations r_out..r_out+n-1 of ``frames``.
+
+    The reaction rate Rdot = Y Z exp(-T*/T_ps) (physics.md 6.1, Y = Y_g or Y_s) is computed here from the
+    T_ps and primitives of the lane's last step, the same bits as at that step.
+    """
     nx = W[W_A].shape[0] - 2 * NG
     for q in range(field_ids.shape[0]):
         fid = field_ids[q]
@@ -191,7 +204,10 @@ def record_frame(frames, kf, field_ids, W, T_ps, rate, status, prm, r_out, n):
                 elif fid == F_T_PS:
                     v = T_ps[j, r]
                 elif fid == F_RATE:
-                    v = rate[j, r]
+                    rg = W[W_RG][c, r]
+                    rho = a * rs + (1.0 - a) * rg
+                    Y = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
+                    v = arrhenius_rate(T_ps[j, r], Y, prm.Z, prm.T_act)
                 else:  # F_E_HS
                     v = W[W_EHS][c, r]
                 frames[q, kf, j, r_out + r] = v
@@ -247,7 +263,7 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     div_a = np.zeros((nx, nl))
     div_b = np.zeros((nx, nl))
     T_ps = np.zeros((nx, nl))
-    rate = np.zeros((nx, nl))
+    residence = np.zeros(nx, dtype=np.int8)
     run_above = np.zeros((nt, nx, nl))
     ta = np.zeros((nt, nx, nl))
     la = np.zeros((nt, nx, nl))
@@ -281,9 +297,9 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             totals0[q, b0 + r] = tot[q, r]
     relax_all(Ua, Wa, smax, mask, st, fc, ft, t, sk, fcode, fcell, prm)
     fill_ghosts(Wa, prm)
-    hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax, beta_c, beta_ok,
-                 prm)  # dt = 0
-    record_frame(frames, 0, field_ids, Wa, T_ps, rate, st, prm, b0, n)
+    hotspot_step(Wa, div_a, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, hs, smax, beta_c,
+                 beta_ok, prm)  # dt = 0
+    record_frame(frames, 0, field_ids, Wa, T_ps, st, prm, b0, n)
     for kf in range(1, times.shape[0]):
         target = times[kf]
         while True:
@@ -309,19 +325,19 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                 stage(Ua, Ub, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
                       bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Ub = Ub, Ua
-                hotspot_step(Wa, div_b, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax,
-                             beta_c, beta_ok, prm)
+                hotspot_step(Wa, div_b, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, hs,
+                             smax, beta_c, beta_ok, prm)
             else:
                 stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
                       bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
                 Ua, Ub = Ub, Ua
-                hotspot_step(Wa, div_a, dt, mask, T_ps, rate, T_ig, ta, run_above, la, tmax, emax, hs, smax,
-                             beta_c, beta_ok, prm)
+                hotspot_step(Wa, div_a, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, hs,
+                             smax, beta_c, beta_ok, prm)
             for r in range(nl):
                 if mask[r]:
                     t[r] = target if land[r] else t[r] + dt[r]
                     ns[r] += 1
-        record_frame(frames, kf, field_ids, Wa, T_ps, rate, st, prm, b0, n)
+        record_frame(frames, kf, field_ids, Wa, T_ps, st, prm, b0, n)
     _totals(Ua, tot, dx)
     for r in range(n):
         R = b0 + r
@@ -482,11 +498,11 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
         return
     conserved_buffers(nxg, nl)
     primitive_buffers(nxg, nl)
-    hotspot_step(W, f(nx, nl), f(nl), mask, f(nx, nl), f(nx, nl), f(n_thresholds), f(n_thresholds, nx, nl),
-                 f(n_thresholds, nx, nl), f(n_thresholds, nx, nl), f(nx, nl), f(nl), hotspot_buffers(nl), f(nl),
-                 f(nx, nl), beta_ok, prm)
+    hotspot_step(W, f(nx, nl), f(nl), mask, f(nx, nl), f(n_thresholds), f(n_thresholds, nx, nl),
+                 f(n_thresholds, nx, nl), f(n_thresholds, nx, nl), beta_ok.copy(), f(nx, nl), f(nl),
+                 hotspot_buffers(nl), f(nl), f(nx, nl), beta_ok, prm)
     relax_all(U, W, f(nl), mask, status, ints[0], f(nl), f(nl), ints[1], ints[2], ints[3], prm)
     fill_ghosts(W, prm)
-    record_frame(f(n_fields, 1, nx, nl), 0, np.zeros(n_fields, dtype=np.int64), W, f(nx, nl), f(nx, nl), status,
-                 prm, 0, nl)
+    record_frame(f(n_fields, 1, nx, nl), 0, np.zeros(n_fields, dtype=np.int64), W, f(nx, nl), status, prm, 0,
+                 nl)
     _totals(U, f(len(TRACKED), nl), 1.0)

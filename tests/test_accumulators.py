@@ -36,3 +36,52 @@ def test_triangular_pulses(dt):
         np.testing.assert_allclose(longest_above[:, 0, lane], np.maximum(exact_1, exact_2), atol=2 * dt, rtol=0)
     assert not time_above[:, 0, 2].any() and not longest_above[:, 0, 2].any()
     assert time_above[2, 0, 0] == pytest.approx(exact_2[2], abs=2 * dt) and exact_1[2] == 0.0
+
+
+def test_residence_skip_changes_nothing():
+    """hotspot_step skips the residence pass of cells that cannot change (no lane above the lowest
+    threshold, no run going); the accumulators must be the same bits as with the pass run in every cell,
+    through passages above, cooling below, and lanes that stop stepping (mask False) at random."""
+    from pathlib import Path
+
+    from pipeline.config import load_config
+    from pipeline.simulate import solver_params
+    from solver import state as S
+    from solver.eos import hugoniot_temperature
+    from solver.integrate import hotspot_buffers, hotspot_step
+    from solver.scheme import primitive_buffers
+
+    prm = solver_params(load_config(Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"))
+    rng = np.random.default_rng(3)
+    nx, nl, nsteps = 5, 8, 80
+    pressures = 10 ** np.linspace(5, 9.5, 50)
+    T_of_p = np.array([hugoniot_temperature(p, prm.p_ref, prm.rho_s_ref, prm.g1, prm.pi1, prm.cv1) for p in pressures])
+    T_ig = np.quantile(T_of_p, [0.6, 0.7, 0.9])  # thresholds inside the range of T_c
+    W = primitive_buffers(nx + 2 * S.NG, nl)
+    inner = slice(S.NG, S.NG + nx)
+    W[S.W_A][inner], W[S.W_RS][inner], W[S.W_RG][inner] = 0.8, 1903.0, 1.16
+    W[S.W_NG][inner] = 1.0e11  # E_hs = 0: T_ps = T_c(p), no pore heating
+    runs = []
+    for skip in (True, False):
+        acc = [np.zeros((T_ig.size, nx, nl)) for _ in range(3)]
+        T_ps, T_max, residence = np.zeros((nx, nl)), np.zeros((nx, nl)), np.zeros(nx, dtype=np.int8)
+        step_rng = np.random.default_rng(11)
+        n_skipped = 0
+        for n in range(nsteps):
+            # each cell is hot in some lanes during passages, cold in all lanes in between
+            hot = (np.sin(0.3 * n + np.arange(nx))[:, None] > 0.2) & (step_rng.random((nx, nl)) < 0.6)
+            W[S.W_P][inner] = np.where(hot, step_rng.choice(pressures[-10:], (nx, nl)), 1e5)
+            mask = step_rng.random(nl) < 0.8
+            dt = step_rng.uniform(1e-10, 2e-10, nl)
+            if not skip:
+                residence[:] = 1
+            n_skipped += int(np.sum((residence == 0) & ~hot.any(axis=1)))
+            hotspot_step(W, np.zeros((nx, nl)), dt, mask, T_ps, T_ig, acc[0], acc[1], acc[2], residence, T_max,
+                         np.zeros(nl), hotspot_buffers(nl), np.full(nl, 3000.0), np.zeros((nx, nl)),
+                         np.zeros(nx, dtype=np.int8), prm)
+        runs.append((acc, T_ps, T_max, n_skipped))
+    (acc_a, T_a, M_a, skipped), (acc_b, T_b, M_b, _) = runs
+    assert skipped > 20  # the skip was exercised
+    assert acc_a[0].any() and acc_a[2].any()  # and so were passages above
+    for a, b in zip(acc_a + [T_a, M_a], acc_b + [T_b, M_b]):
+        assert np.array_equal(a, b)

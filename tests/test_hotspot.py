@@ -180,7 +180,7 @@ def test_lane_kernel_matches_the_scalar_model():
     from solver import state as S
     from solver.configuration import configuration_constants, configuration_pressure, configuration_pressure_c
     from solver.hotspot import ROUNDOFF_COMPRESSION, pore_geometry, radius_rate_factor
-    from solver.integrate import hotspot_buffers, hotspot_step
+    from solver.integrate import hotspot_buffers, hotspot_step, record_frame
     from solver.scheme import primitive_buffers
 
     prm = solver_params(load_config(Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"))
@@ -198,11 +198,16 @@ def test_lane_kernel_matches_the_scalar_model():
     div = -10 ** rng.uniform(2, 6, (nx, nl)) * np.where(rng.random((nx, nl)) < 0.3, -1.0, 1.0)
     smax = np.full(nl, 3000.0)
     T_ig = np.array([600.0, 650.0])
-    T_ps, rate = np.zeros((nx, nl)), np.zeros((nx, nl))
+    T_ps = np.zeros((nx, nl))
     acc = [np.zeros((2, nx, nl)) for _ in range(3)]
     beta_cache, beta_ok = np.full((nx, nl), np.nan), np.full(nx, 7, dtype=np.int8)
-    hotspot_step(W, div, np.zeros(nl), np.ones(nl, dtype=np.bool_), T_ps, rate, T_ig, acc[0], acc[1], acc[2],
-                 np.zeros((nx, nl)), np.zeros(nl), hotspot_buffers(nl), smax, beta_cache, beta_ok, prm)
+    hotspot_step(W, div, np.zeros(nl), np.ones(nl, dtype=np.bool_), T_ps, T_ig, acc[0], acc[1], acc[2],
+                 np.zeros(nx, dtype=np.int8), np.zeros((nx, nl)), np.zeros(nl), hotspot_buffers(nl), smax,
+                 beta_cache, beta_ok, prm)
+    # the rate is evaluated where it is recorded, from T_ps and the primitives
+    frames = np.full((1, 1, nx, nl), np.nan)
+    record_frame(frames, 0, np.array([S.F_RATE]), W, T_ps, np.zeros(nl, dtype=np.int32), prm, 0, nl)
+    rate = frames[0, 0]
     # the beta_s left for the next step's first stage: flagged exactly in the cells with heat, and the same
     # bits as the stage's own evaluation (configuration_pressure_c) - a cached value must change nothing
     heated = (W[S.W_EHS][inner] > 0).any(axis=1)
