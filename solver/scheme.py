@@ -30,7 +30,7 @@ from .riemann import hllc_star_flux, hllc_upwind, hllc_waves
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
                     FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P,
                     W_RG, W_RS, W_U)
-from .vmath import log
+from .vmath import log, pick
 
 # rows of the face-flux buffers (NFLUX arrays of (faces, lanes)): the NVAR fluxes (row A_S holds
 # u* alpha_upwind, the flux of the alpha_s update) and the face velocity u*
@@ -338,8 +338,8 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
         HW[HW_K + W_RG][r] = rgL if lf else rgR
         HW[HW_K + W_U][r] = uL if lf else uR
         HW[HW_K + W_P][r] = pL if lf else pR
-        HW[HW_K + W_NG][r] = WL[W_NG][r] if lf else WR[W_NG][r]
-        HW[HW_K + W_EHS][r] = WL[W_EHS][r] if lf else WR[W_EHS][r]
+        HW[HW_K + W_NG][r] = pick(lf, WL[W_NG][r], WR[W_NG][r])
+        HW[HW_K + W_EHS][r] = pick(lf, WL[W_EHS][r], WR[W_EHS][r])
     for r in range(nl):
         lg[r] = log(ratio[r])
     for r in range(nl):

@@ -100,6 +100,18 @@ def fma(typingctx, a, b, c):
 
 
 @njit(**INLINE)
+def pick(c, x, y):
+    """``x if c else y`` as a bit blend of the two values, without a branch or a select of pointers.
+
+    For a pair of loads that feed nothing but the choice, LLVM turns ``x if c else y`` into one load
+    from a per-lane choice of two addresses, i.e. a gather instruction in a vector loop; the blend keeps
+    two plain vector loads.  Exact: the result is x or y bit for bit.
+    """
+    m = -1 if c else 0
+    return _bits_float((_float_bits(x) & m) | (_float_bits(y) & ~m))
+
+
+@njit(**INLINE)
 def exp(x):
     """e^x, branch-free: x = k ln2 + r with |r| <= ln2/2, Taylor polynomial of e^r, times 2^k.
 
