@@ -83,7 +83,15 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
 @njit(**INLINE)
 def hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fixed, s_fixed):
     """Wave speeds of the HLLC fan: (left, S_L, S_R, S_M, 1/(S_K - S_M)) with K the upwind side of the
-    contact (``left``: S_M >= 0)."""
+    contact (``left``: S_M >= 0); the composition of hllc_outer_waves and hllc_contact."""
+    rho_L, rho_R, sL, sR = hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2)
+    left, sM, inv_SsM = hllc_contact(rho_L, uL, pL, rho_R, uR, pR, sL, sR, fixed, s_fixed)
+    return left, sL, sR, sM, inv_SsM
+
+
+@njit(**INLINE)
+def hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2):
+    """(rho_L, rho_R, S_L, S_R): the mixture densities and the Davis estimates of the outer waves."""
     ars_L = aL * rsL
     arg_L = (1.0 - aL) * rgL
     rho_L = ars_L + arg_L
@@ -94,8 +102,15 @@ def hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fix
     inv_rr = 1.0 / (rho_L * rho_R)
     cL = math.sqrt((aL * g1 * (pL + pi1) + (1.0 - aL) * g2 * (pL + pi2)) * (rho_R * inv_rr))
     cR = math.sqrt((aR * g1 * (pR + pi1) + (1.0 - aR) * g2 * (pR + pi2)) * (rho_L * inv_rr))
-    sL = min(uL - cL, uR - cR)
-    sR = max(uL + cL, uR + cR)
+    return rho_L, rho_R, min(uL - cL, uR - cR), max(uL + cL, uR + cR)
+
+
+@njit(**INLINE)
+def hllc_contact(rho_L, uL, pL, rho_R, uR, pR, sL, sR, fixed, s_fixed):
+    """(left, S_M, 1/(S_K - S_M)): the contact speed and the side K of the face it leaves upwind.
+
+    ``fixed`` marks a wall or piston face, whose contact moves at ``s_fixed``.
+    """
     # contact speed S_M = num/den (Toro 10.37) and 1/(S_K - S_M) from one division: den < 0 (S_L < u_L and
     # S_R > u_R), so the side of the contact is the sign of num, known before dividing, and with
     # S_K - S_M = (S_K den - num)/den one reciprocal Z = 1/(den (S_K den - num)) gives both
@@ -107,7 +122,7 @@ def hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fix
     SdM = S * den - num
     Z = 1.0 / (den * SdM)
     sM = s_fixed if fixed else num * SdM * Z
-    return left, sL, sR, sM, den * den * Z
+    return left, sM, den * den * Z
 
 
 @njit(**INLINE)

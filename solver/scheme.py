@@ -26,7 +26,7 @@ from .configuration import configuration_constants, configuration_pressure_c
 from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
 from .relaxation import relaxed_pressure_e
-from .riemann import hllc_star_flux, hllc_upwind, hllc_waves
+from .riemann import hllc_contact, hllc_outer_waves, hllc_star_flux, hllc_upwind
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
                     FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P,
                     W_RG, W_RS, W_U)
@@ -300,9 +300,9 @@ def _face_states(W, c, WL, WR, S, cur, order, limiter):
 
 
 # rows of the per-lane HLLC scratch (face_buffers), passed between the three lane loops of a face: contact
-# speed, 1/(S_K - S_M), upwind wave speed S_K, star flag, rho_K*/rho_K and its logarithm, then the face
-# state of the upwind side K (HW_K + W_A ... HW_K + W_EHS)
-HW_SM, HW_INV, HW_S, HW_STAR, HW_RATIO, HW_LOG, HW_K = range(7)
+# speed, 1/(S_K - S_M), upwind wave speed S_K, star flag, rho_K*/rho_K and its logarithm, S_L, S_R,
+# rho_L, rho_R, then the face state of the upwind side K (HW_K + W_A ... HW_K + W_EHS)
+HW_SM, HW_INV, HW_S, HW_STAR, HW_RATIO, HW_LOG, HW_SL, HW_SR, HW_RL, HW_RR, HW_K = range(11)
 NHW = HW_K + NPRIM
 
 
@@ -325,11 +325,16 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
     """
     nl = WL[W_A].shape[0]
     sm, inv, sk, star, ratio, lg = HW[HW_SM], HW[HW_INV], HW[HW_S], HW[HW_STAR], HW[HW_RATIO], HW[HW_LOG]
+    sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
+    for r in range(nl):
+        rl[r], rr[r], sl[r], sr[r] = hllc_outer_waves(
+            WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r],
+            WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], g1, pi1, g2, pi2)
     for r in range(nl):
         aL, rsL, rgL, uL, pL = WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r]
         aR, rsR, rgR, uR, pR = WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r]
-        lf, sL, sR, sm[r], iv = hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fixed,
-                                          s_fixed)
+        sL, sR = sl[r], sr[r]
+        lf, sm[r], iv = hllc_contact(rl[r], uL, pL, rr[r], uR, pR, sL, sR, fixed, s_fixed)
         inv[r] = iv
         sk[r], st, ratio[r] = hllc_upwind(lf, uL, uR, sL, sR, iv)
         star[r] = 1.0 if st else 0.0
@@ -557,5 +562,6 @@ def face_buffers(nx, nl):
     WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     HW = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
-          np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+          np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+          np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     return F, S, WL, WR, HW
