@@ -463,6 +463,39 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
 
 
 @njit(**INLINE)
+def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx):
+    """The semi-discrete right-hand side of cell c (physics.md 4.2) from its face fluxes F[.][fl], F[.][fr]
+    and the pore-wall heating ``heat``, and the RK combination into Us (_rk_store), in every lane."""
+    nl = dt.shape[0]
+    us = F[F_USTAR]
+    for r in range(nl):
+        du = us[fr, r] - us[fl, r]
+        a = W[W_A][c, r]
+        p = W[W_P][c, r]
+        dtr = dt[r]
+        # semi-discrete right-hand side (physics.md 4.2) and the RK combination
+        L_a = -(F[A_S][fr, r] - F[A_S][fl, r] - a * du) * inv_dx
+        L_ars = -(F[ARS][fr, r] - F[ARS][fl, r]) * inv_dx
+        L_arg = -(F[ARG][fr, r] - F[ARG][fl, r]) * inv_dx
+        L_mom = -(F[MOM][fr, r] - F[MOM][fl, r]) * inv_dx
+        L_ene = -(F[ENE][fr, r] - F[ENE][fl, r]) * inv_dx
+        L_ares = -(F[ARES][fr, r] - F[ARES][fl, r] + a * p * du) * inv_dx
+        L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
+        L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
+        L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
+        m = mask[r]
+        _rk_store(Un[A_S], Us[A_S], c, r, L_a, dtr, w0, w1, first, m)
+        _rk_store(Un[ARS], Us[ARS], c, r, L_ars, dtr, w0, w1, first, m)
+        _rk_store(Un[ARG], Us[ARG], c, r, L_arg, dtr, w0, w1, first, m)
+        _rk_store(Un[MOM], Us[MOM], c, r, L_mom, dtr, w0, w1, first, m)
+        _rk_store(Un[ENE], Us[ENE], c, r, L_ene, dtr, w0, w1, first, m)
+        _rk_store(Un[ARES], Us[ARES], c, r, L_ares, dtr, w0, w1, first, m)
+        _rk_store(Un[AREG], Us[AREG], c, r, L_areg, dtr, w0, w1, first, m)
+        _rk_store(Un[NGP], Us[NGP], c, r, L_ng, dtr, w0, w1, first, m)
+        _rk_store(Un[EHS], Us[EHS], c, r, L_ehs, dtr, w0, w1, first, m)
+
+
+@njit(**INLINE)
 def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out, average_div, F,
                  heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0, g1, pi1, g2, pi2,
                  beta_cache, beta_ok, pr_row):
@@ -496,33 +529,13 @@ def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_pr
     else:
         for r in range(nl):
             heat[r] = 0.0
-    for r in range(nl):
-        du = us[fr, r] - us[fl, r]
-        a = W[W_A][c, r]
-        p = W[W_P][c, r]
-        dtr = dt[r]
-        # semi-discrete right-hand side (physics.md 4.2) and the RK combination
-        L_a = -(F[A_S][fr, r] - F[A_S][fl, r] - a * du) * inv_dx
-        L_ars = -(F[ARS][fr, r] - F[ARS][fl, r]) * inv_dx
-        L_arg = -(F[ARG][fr, r] - F[ARG][fl, r]) * inv_dx
-        L_mom = -(F[MOM][fr, r] - F[MOM][fl, r]) * inv_dx
-        L_ene = -(F[ENE][fr, r] - F[ENE][fl, r]) * inv_dx
-        L_ares = -(F[ARES][fr, r] - F[ARES][fl, r] + a * p * du) * inv_dx
-        L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
-        L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
-        L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
-        # the update goes to Us (masked lanes get the stage's input); the relaxation reads it back in a loop
-        # of its own, which keeps fewer arrays live per loop
-        m = mask[r]
-        _rk_store(Un[A_S], Us[A_S], c, r, L_a, dtr, w0, w1, first, m)
-        _rk_store(Un[ARS], Us[ARS], c, r, L_ars, dtr, w0, w1, first, m)
-        _rk_store(Un[ARG], Us[ARG], c, r, L_arg, dtr, w0, w1, first, m)
-        _rk_store(Un[MOM], Us[MOM], c, r, L_mom, dtr, w0, w1, first, m)
-        _rk_store(Un[ENE], Us[ENE], c, r, L_ene, dtr, w0, w1, first, m)
-        _rk_store(Un[ARES], Us[ARES], c, r, L_ares, dtr, w0, w1, first, m)
-        _rk_store(Un[AREG], Us[AREG], c, r, L_areg, dtr, w0, w1, first, m)
-        _rk_store(Un[NGP], Us[NGP], c, r, L_ng, dtr, w0, w1, first, m)
-        _rk_store(Un[EHS], Us[EHS], c, r, L_ehs, dtr, w0, w1, first, m)
+    # the update goes to Us (masked lanes get the stage's input); the relaxation reads it back in a loop of
+    # its own, which keeps fewer arrays live per loop.  One copy of the loop per stage kind: ``first`` is a
+    # constant in each once inlined, so the first stage neither loads Us nor forms the RK average.
+    if first:
+        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, True, dt, mask, F, heat, inv_dx)
+    else:
+        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, False, dt, mask, F, heat, inv_dx)
     # relaxation (physics.md 4.3): the relaxed pressure, then the relaxed state
     for r in range(nl):
         pr_row[r] = relax_pressure(Us[A_S][c, r], Us[ARES][c, r], Us[AREG][c, r], g1, pi1, g2, pi2)
