@@ -12,7 +12,8 @@ for three model variants (first order without the hot-spot model, second order w
 second-order model with the hot-spot model and four residence-time thresholds) and each thread count, over
 ``steps`` time steps from the initial state; and ``whole_run``: the full model over the paper study's whole
 problem (34 us, its output times and fields), the cost of a real chunk job.
-Every kernel is compiled (or loaded from the Numba cache) before timing; the best of three repeats is kept.
+Every kernel is compiled (or loaded from the Numba cache) before timing; the best of five repeats is kept (a
+shared virtual machine varies by 5-10 % from run to run; the best of several is the machine's own speed).
 """
 from __future__ import annotations
 
@@ -131,11 +132,11 @@ def _time_whole_run(cells, realizations, threads, repeats):
     return out
 
 
-def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, file=None, whole_run=True):
+def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=5, file=None, whole_run=True):
     """Time the three model variants on the paper problem; print one JSON object and return it as a dict.
 
     ``steps`` in the output is the mean number of steps per realization (each takes its own CFL step).
-    ``whole_run`` adds the full model over the whole paper problem (``_time_whole_run``, best of 2).
+    ``whole_run`` adds the full model over the whole paper problem (``_time_whole_run``, best of 3).
     """
     threads = [int(t) for t in threads]
     file = sys.stdout if file is None else file
@@ -166,7 +167,7 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=3, 
         result["ns_per_cell_eq_rhs"][name] = per_rhs
     result["steps"] = steps_taken["full"] if len(set(steps_taken.values())) == 1 else steps_taken
     if whole_run:
-        result["whole_run"] = _time_whole_run(cells, realizations, threads, repeats=2)
+        result["whole_run"] = _time_whole_run(cells, realizations, threads, repeats=3)
     result["compile_s"] = compile_s
     result["cpu"] = _cpu_model()
     result["cores"] = _cores()
