@@ -257,46 +257,57 @@ def _reconstruct(wm, w0, wp, sp, second, vanleer):
 
 
 @njit(**INLINE)
-def _face_states_all(W, c, WL, WR, S, cur, second, vanleer):
-    """Face states WL, WR of every primitive at the face between cells c-1 and c.
+def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer):
+    """Face states WL, WR of every primitive at the face between cells c-1 and c, and the outer HLLC wave
+    speeds there (riemann.hllc_outer_waves, into the rows HW_RL, HW_RR, HW_SL, HW_SR).
 
     MUSCL: cell c-1 is reconstructed towards its right face with its half slope ``S[k][1 - cur]``
     (computed at the previous face), cell c towards its left face with its half slope, computed here into
     ``S[k][cur]`` (used again at the next face): each slope is computed once.  ``second`` and ``vanleer``
     are constant at each call site, so one variant is compiled into each loop.  One loop over the lanes
     writes all 21 rows (each its own array).
+
+    The wave speeds are computed in the same loop: they take one division and two square roots per lane,
+    which keep the divider busy for ~56 cycles per vector of 8 lanes, time in which the other units do the
+    reconstruction (measured: ... ns per cell and step, the same bits).
     """
     prev = 1 - cur
     w_a, w_rs, w_rg, w_u, w_p, w_ng, w_eh = W[W_A], W[W_RS], W[W_RG], W[W_U], W[W_P], W[W_NG], W[W_EHS]
     s_a, s_rs, s_rg, s_u, s_p, s_ng, s_eh = S[W_A], S[W_RS], S[W_RG], S[W_U], S[W_P], S[W_NG], S[W_EHS]
+    sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
     nl = w_a.shape[1]
     for r in range(nl):
-        WL[W_A][r], WR[W_A][r], s_a[cur, r] = _reconstruct(w_a[c - 1, r], w_a[c, r], w_a[c + 1, r],
-                                                           s_a[prev, r], second, vanleer)
-        WL[W_RS][r], WR[W_RS][r], s_rs[cur, r] = _reconstruct(w_rs[c - 1, r], w_rs[c, r], w_rs[c + 1, r],
-                                                              s_rs[prev, r], second, vanleer)
-        WL[W_RG][r], WR[W_RG][r], s_rg[cur, r] = _reconstruct(w_rg[c - 1, r], w_rg[c, r], w_rg[c + 1, r],
-                                                              s_rg[prev, r], second, vanleer)
-        WL[W_U][r], WR[W_U][r], s_u[cur, r] = _reconstruct(w_u[c - 1, r], w_u[c, r], w_u[c + 1, r],
-                                                           s_u[prev, r], second, vanleer)
-        WL[W_P][r], WR[W_P][r], s_p[cur, r] = _reconstruct(w_p[c - 1, r], w_p[c, r], w_p[c + 1, r],
-                                                           s_p[prev, r], second, vanleer)
+        aL, aR, s_a[cur, r] = _reconstruct(w_a[c - 1, r], w_a[c, r], w_a[c + 1, r], s_a[prev, r], second,
+                                           vanleer)
+        rsL, rsR, s_rs[cur, r] = _reconstruct(w_rs[c - 1, r], w_rs[c, r], w_rs[c + 1, r], s_rs[prev, r], second,
+                                              vanleer)
+        rgL, rgR, s_rg[cur, r] = _reconstruct(w_rg[c - 1, r], w_rg[c, r], w_rg[c + 1, r], s_rg[prev, r], second,
+                                              vanleer)
+        uL, uR, s_u[cur, r] = _reconstruct(w_u[c - 1, r], w_u[c, r], w_u[c + 1, r], s_u[prev, r], second,
+                                           vanleer)
+        pL, pR, s_p[cur, r] = _reconstruct(w_p[c - 1, r], w_p[c, r], w_p[c + 1, r], s_p[prev, r], second,
+                                           vanleer)
         WL[W_NG][r], WR[W_NG][r], s_ng[cur, r] = _reconstruct(w_ng[c - 1, r], w_ng[c, r], w_ng[c + 1, r],
                                                               s_ng[prev, r], second, vanleer)
         WL[W_EHS][r], WR[W_EHS][r], s_eh[cur, r] = _reconstruct(w_eh[c - 1, r], w_eh[c, r], w_eh[c + 1, r],
                                                                 s_eh[prev, r], second, vanleer)
+        WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r] = aL, rsL, rgL, uL, pL
+        WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r] = aR, rsR, rgR, uR, pR
+        rl[r], rr[r], sl[r], sr[r] = hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2,
+                                                      pi2)
 
 
 @njit(**INLINE)
-def _face_states(W, c, WL, WR, S, cur, order, limiter):
-    """Face states WL, WR (NPRIM rows of lanes) at the face left of cell c; see _face_states_row."""
+def _face_states(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, order, limiter):
+    """Face states WL, WR (NPRIM rows of lanes) at the face left of cell c and its outer wave speeds; see
+    _face_states_all."""
     if order == 2:
         if limiter == 1:
-            _face_states_all(W, c, WL, WR, S, cur, True, True)
+            _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, True, True)
         else:
-            _face_states_all(W, c, WL, WR, S, cur, True, False)
+            _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, True, False)
     else:
-        _face_states_all(W, c, WL, WR, S, cur, False, False)
+        _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, False, False)
 
 
 # rows of the per-lane HLLC scratch (face_buffers), passed between the three lane loops of a face: contact
@@ -325,11 +336,7 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
     """
     nl = WL[W_A].shape[0]
     sm, inv, sk, star, ratio, lg = HW[HW_SM], HW[HW_INV], HW[HW_S], HW[HW_STAR], HW[HW_RATIO], HW[HW_LOG]
-    sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
-    for r in range(nl):
-        rl[r], rr[r], sl[r], sr[r] = hllc_outer_waves(
-            WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r],
-            WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r], g1, pi1, g2, pi2)
+    sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]  # written by _face_states_all
     for r in range(nl):
         aL, rsL, rgL, uL, pL = WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r]
         aR, rsR, rgR, uR, pR = WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r]
@@ -422,10 +429,10 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
         smx[r] = 0.0
     if prm.order == 2:
         # half slopes of the ghost cell left of face 0, into the "previous face" row
-        _face_states(W, NG - 1, WL, WR, S, 1, prm.order, prm.limiter)
+        _face_states(W, NG - 1, WL, WR, S, 1, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
     for f in range(nx + 1):
         cur = f % 2
-        _face_states(W, f + NG, WL, WR, S, cur, prm.order, prm.limiter)
+        _face_states(W, f + NG, WL, WR, S, cur, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
         fixed = False
         s_fixed = 0.0
         if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
