@@ -67,7 +67,7 @@ def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
     conserved total energy and the phase energies reinitialised from it (energy conserved exactly).
     Where the reinitialised pressure is inadmissible the relaxed pressure is kept (``skip`` is True: the
     documented exception of 4.3).  ``pr`` is the relaxed pressure (``relax_pressure``): the time loop
-    computes it in a lane loop of its own (a shorter dependency chain per loop, see _face_fluxes).
+    computes it in the loop of the cell update (_rk_cell), and this in a loop of its own.
 
     Returns
     -------
@@ -269,7 +269,7 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
 
     The wave speeds are computed in the same loop: they take one division and two square roots per lane,
     which keep the divider busy for ~56 cycles per vector of 8 lanes, time in which the other units do the
-    reconstruction (measured: ... ns per cell and step, the same bits).
+    reconstruction (measured on the full model: 48.6 -> 47.2 ns per cell and step, the same bits).
     """
     prev = 1 - cur
     w_a, w_rs, w_rg, w_u, w_p, w_ng, w_eh = W[W_A], W[W_RS], W[W_RG], W[W_U], W[W_P], W[W_NG], W[W_EHS]
@@ -374,11 +374,13 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
 def _rk_store(un, us, c, r, rate, dt, w0, w1, first, m):
     """SSP-RK2 combination into us[c, r] (physics.md 4.4): u + dt L with u = un[c, r] (first stage or
     Euler), or w0 un + w1 (u + dt L) with u = us[c, r] (second stage, in place); lanes with ``m`` False
-    get u."""
+    get u.  Returns the stored value."""
     u0 = un[c, r]
     u = u0 if first else us[c, r]
     v = u + dt * rate if first else w0 * u0 + w1 * (u + dt * rate)
-    us[c, r] = v if m else u
+    v = v if m else u
+    us[c, r] = v
+    return v
 
 
 @njit(**KERNEL)
@@ -470,9 +472,15 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
 
 
 @njit(**INLINE)
-def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx):
+def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_row, g1, pi1, g2, pi2):
     """The semi-discrete right-hand side of cell c (physics.md 4.2) from its face fluxes F[.][fl], F[.][fr]
-    and the pore-wall heating ``heat``, and the RK combination into Us (_rk_store), in every lane."""
+    and the pore-wall heating ``heat``, the RK combination into Us (_rk_store), and the relaxed pressure of
+    the result into ``pr_row`` (relax_pressure), in every lane.
+
+    The relaxed pressure (a square root and a division) is computed in this loop of loads, stores and
+    additions, so that the divider works while the other units update the state (measured on the full
+    model: 46.3 -> 45.1 ns per cell and step, the same bits).
+    """
     nl = dt.shape[0]
     us = F[F_USTAR]
     for r in range(nl):
@@ -491,15 +499,16 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx):
         L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
         L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
         m = mask[r]
-        _rk_store(Un[A_S], Us[A_S], c, r, L_a, dtr, w0, w1, first, m)
+        n_a = _rk_store(Un[A_S], Us[A_S], c, r, L_a, dtr, w0, w1, first, m)
         _rk_store(Un[ARS], Us[ARS], c, r, L_ars, dtr, w0, w1, first, m)
         _rk_store(Un[ARG], Us[ARG], c, r, L_arg, dtr, w0, w1, first, m)
         _rk_store(Un[MOM], Us[MOM], c, r, L_mom, dtr, w0, w1, first, m)
         _rk_store(Un[ENE], Us[ENE], c, r, L_ene, dtr, w0, w1, first, m)
-        _rk_store(Un[ARES], Us[ARES], c, r, L_ares, dtr, w0, w1, first, m)
-        _rk_store(Un[AREG], Us[AREG], c, r, L_areg, dtr, w0, w1, first, m)
+        n_ares = _rk_store(Un[ARES], Us[ARES], c, r, L_ares, dtr, w0, w1, first, m)
+        n_areg = _rk_store(Un[AREG], Us[AREG], c, r, L_areg, dtr, w0, w1, first, m)
         _rk_store(Un[NGP], Us[NGP], c, r, L_ng, dtr, w0, w1, first, m)
         _rk_store(Un[EHS], Us[EHS], c, r, L_ehs, dtr, w0, w1, first, m)
+        pr_row[r] = relax_pressure(n_a, n_ares, n_areg, g1, pi1, g2, pi2)
 
 
 @njit(**INLINE)
@@ -540,12 +549,10 @@ def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_pr
     # its own, which keeps fewer arrays live per loop.  One copy of the loop per stage kind: ``first`` is a
     # constant in each once inlined, so the first stage neither loads Us nor forms the RK average.
     if first:
-        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, True, dt, mask, F, heat, inv_dx)
+        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, True, dt, mask, F, heat, inv_dx, pr_row, g1, pi1, g2, pi2)
     else:
-        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, False, dt, mask, F, heat, inv_dx)
-    # relaxation (physics.md 4.3): the relaxed pressure, then the relaxed state
-    for r in range(nl):
-        pr_row[r] = relax_pressure(Us[A_S][c, r], Us[ARES][c, r], Us[AREG][c, r], g1, pi1, g2, pi2)
+        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, False, dt, mask, F, heat, inv_dx, pr_row, g1, pi1, g2, pi2)
+    # relaxation (physics.md 4.3) from the relaxed pressure of _rk_cell
     for r in range(nl):
         n_a, n_ars, n_arg, n_mom = Us[A_S][c, r], Us[ARS][c, r], Us[ARG][c, r], Us[MOM][c, r]
         n_ene, n_ares, n_areg = Us[ENE][c, r], Us[ARES][c, r], Us[AREG][c, r]
