@@ -14,8 +14,15 @@ One stage (physics.md 4.2-4.4) is two sweeps.  Over the faces: at face f the fac
 reconstructed (MUSCL; the limited slope of each cell is computed once and carried to the next face) and
 the HLLC flux is computed into row f of the flux arrays of the block (~0.5 MB, in the L2 cache).  Over
 the cells: each is updated from its two face fluxes and relaxed at once (physics.md 4.3), in place (the
-face sweep has read every old primitive already).  No dU/dt array, no separate relaxation pass.  (A single fused sweep, updating cell f-1 right after face f from a two-face ring
-buffer, was measured 10 % slower: its loops keep ~60 arrays live at once, and their addresses spill.)
+face sweep has read every old primitive already).  No dU/dt array, no separate relaxation pass.  (A single
+fused sweep, updating cell f-1 right after face f from a two-face ring buffer, was measured 10 % slower:
+its loops keep ~60 arrays live at once, and their addresses spill.  Tiles of 8-32 cells, faces then
+cells, which keep the fluxes in the L1 cache, measured the same as one sweep.)
+
+Lane loops are split where one dependency chain is too long for the out-of-order window to overlap
+successive vectors (the HLLC flux, the relaxation), and fused where a loop that keeps the divider busy
+(divisions and square roots, ~16-20 cycles per vector each) can run beside one that keeps the other units
+busy: the outer wave speeds beside the reconstruction, the relaxed pressure beside the cell update.
 """
 import math
 
@@ -127,8 +134,8 @@ def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
 
 
 @njit(**INLINE)
-def _store_relaxed(U, W, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rho, inv_ars, cf, skip, fcode, fcell,
-                   skips, smax):
+def _store_relaxed(U, W, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rho, inv_ars, cf, skip, fcode,
+                   fcell, skips, smax):
     """Book-keeping of the relaxation of cell c (interior index j) in lane r, shared by relax_all and the
     time steps.
 
@@ -279,10 +286,10 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
     for r in range(nl):
         aL, aR, s_a[cur, r] = _reconstruct(w_a[c - 1, r], w_a[c, r], w_a[c + 1, r], s_a[prev, r], second,
                                            vanleer)
-        rsL, rsR, s_rs[cur, r] = _reconstruct(w_rs[c - 1, r], w_rs[c, r], w_rs[c + 1, r], s_rs[prev, r], second,
-                                              vanleer)
-        rgL, rgR, s_rg[cur, r] = _reconstruct(w_rg[c - 1, r], w_rg[c, r], w_rg[c + 1, r], s_rg[prev, r], second,
-                                              vanleer)
+        rsL, rsR, s_rs[cur, r] = _reconstruct(w_rs[c - 1, r], w_rs[c, r], w_rs[c + 1, r], s_rs[prev, r],
+                                              second, vanleer)
+        rgL, rgR, s_rg[cur, r] = _reconstruct(w_rg[c - 1, r], w_rg[c, r], w_rg[c + 1, r], s_rg[prev, r],
+                                              second, vanleer)
         uL, uR, s_u[cur, r] = _reconstruct(w_u[c - 1, r], w_u[c, r], w_u[c + 1, r], s_u[prev, r], second,
                                            vanleer)
         pL, pR, s_p[cur, r] = _reconstruct(w_p[c - 1, r], w_p[c, r], w_p[c + 1, r], s_p[prev, r], second,
@@ -319,20 +326,21 @@ NHW = HW_K + NPRIM
 
 @njit(**INLINE)
 def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed):
-    """HLLC flux of every lane through one face from the face states WL, WR into row ``cur`` of F
-    (physics.md 4.2; riemann.hllc_flux).
+    """HLLC flux of every lane through one face from the face states WL, WR and the outer wave speeds
+    (rows HW_RL .. HW_SR, from _face_states_all) into row ``cur`` of F (physics.md 4.2; riemann.hllc_flux).
 
-    The flux is computed in three lane loops (wave speeds and the upwind state, the logarithm of the star
-    density ratio, star state and fluxes) with the fan kept in the scratch rows HW, instead of one.  The
-    fused loop is one dependency chain of ~300 cycles per vector (two divisions, a square root, a logarithm
-    and two exponentials in sequence) that fills the out-of-order window: it ran at ~1.1 instructions per
-    cycle.  Shorter loops let the processor overlap the chains of successive vectors (measured: 16.0 ->
-    11.4 ns per face and lane, the same bits).
+    The flux is computed in three lane loops here (contact speed and upwind state, the logarithm of the
+    star density ratio, star state and fluxes), with the fan kept in the scratch rows HW, instead of one.
+    The fused loop was one dependency chain of ~300 cycles per vector (two divisions, a square root, a
+    logarithm and two exponentials in sequence) that filled the out-of-order window: it ran at ~1.1
+    instructions per cycle.  Shorter loops let the processor overlap the chains of successive vectors
+    (measured: 16.0 -> 11.4 ns per face and lane, the same bits; the logarithm fused back into either
+    neighbour measured 5-8 % slower on the whole step).
 
     The upwind face state is selected in the first loop (into rows HW_K + k), where every face value but
-    n_g and E_hs also feeds the wave speeds.  Selected in the loop that uses it, each pair of loads feeding
-    only a select was merged by LLVM into one load from a per-lane choice of two addresses: a gather
-    instruction per primitive.
+    n_g and E_hs also feeds the contact speed, and n_g, E_hs by a bit blend (vmath.pick).  Selected with
+    ``x if left else y`` in the loop that uses it, each pair of loads feeding only the select was merged by
+    LLVM into one load from a per-lane choice of two addresses: a gather instruction per primitive.
     """
     nl = WL[W_A].shape[0]
     sm, inv, sk, star, ratio, lg = HW[HW_SM], HW[HW_INV], HW[HW_S], HW[HW_STAR], HW[HW_RATIO], HW[HW_LOG]
@@ -357,7 +365,8 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
     for r in range(nl):
         fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_star_flux(
             HW[HW_K + W_A][r], HW[HW_K + W_RS][r], HW[HW_K + W_RG][r], HW[HW_K + W_U][r], HW[HW_K + W_P][r],
-            HW[HW_K + W_NG][r], HW[HW_K + W_EHS][r], sk[r], star[r] > 0.0, sm[r], inv[r], ratio[r], lg[r], g1, pi1, g2, pi2, hugoniot)
+            HW[HW_K + W_NG][r], HW[HW_K + W_EHS][r], sk[r], star[r] > 0.0, sm[r], inv[r], ratio[r], lg[r],
+            g1, pi1, g2, pi2, hugoniot)
         F[A_S][cur, r] = fa
         F[ARS][cur, r] = f1
         F[ARG][cur, r] = f2
@@ -558,8 +567,8 @@ def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_pr
         n_ene, n_ares, n_areg = Us[ENE][c, r], Us[ARES][c, r], Us[AREG][c, r]
         code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell_from(
             n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, pr_row[r], g1, pi1, g2, pi2)
-        _store_relaxed(Us, W, c, j, r, mask[r], code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf,
-                       skip, fcode, fcell, skips, smx)
+        _store_relaxed(Us, W, c, j, r, mask[r], code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars,
+                       cf, skip, fcode, fcell, skips, smx)
 
 
 @njit(**ALLOCATING)

@@ -55,7 +55,8 @@ def test_residence_skip_changes_nothing():
     rng = np.random.default_rng(3)
     nx, nl, nsteps = 5, 8, 80
     pressures = 10 ** np.linspace(5, 9.5, 50)
-    T_of_p = np.array([hugoniot_temperature(p, prm.p_ref, prm.rho_s_ref, prm.g1, prm.pi1, prm.cv1) for p in pressures])
+    T_of_p = np.array([hugoniot_temperature(p, prm.p_ref, prm.rho_s_ref, prm.g1, prm.pi1, prm.cv1)
+                       for p in pressures])
     T_ig = np.quantile(T_of_p, [0.6, 0.7, 0.9])  # thresholds inside the range of T_c
     W = primitive_buffers(nx + 2 * S.NG, nl)
     inner = slice(S.NG, S.NG + nx)
