@@ -3,11 +3,13 @@
 No fast-math flags at all (FASTMATH is empty), on purpose.  The lane loops are vectorised, and LLVM then
 runs some lanes of a batch in vector code and others in the scalar remainder of the same loop.  With
 'contract' (FMA fusion) or 'arcp' (reciprocal divisions) LLVM fuses and rewrites differently in the two,
-so a realization's bits would depend on its position in the batch (measured: they did).  Plain IEEE
-arithmetic is the same in every lane.  What those flags bought is written out instead: fused
-multiply-adds where they pay (``vmath.fma`` in the elementary functions) and loop-invariant reciprocals
-(1/(gamma-1), ...) that LLVM hoists out of the lane loops.  'reassoc' (design.md 7) would have the same
-problem and is not needed: no sum runs across lanes.
+so a realization's bits would depend on its position in the batch (measured: they did; again with
+'contract' alone after batches were padded to whole vectors: serial runs then agreed, but the threaded entry
+point, a separately compiled copy of the kernels, fused differently, and tests/test_bench.py failed; the
+flag was worth 2-4 % of the grind time).  Plain IEEE arithmetic is the same in every lane.  What those
+flags bought is written out instead: fused multiply-adds where they pay (``vmath.fma`` in the elementary
+functions) and loop-invariant reciprocals (1/(gamma-1), ...) that LLVM hoists out of the lane loops.
+'reassoc' (design.md 7) would have the same problem and is not needed: no sum runs across lanes.
 
 ``error_model="numpy"``: a float division by zero gives inf/NaN (caught by the admissibility guards)
 instead of raising, which removes a branch per division and lets the lane loops vectorise.
