@@ -401,8 +401,9 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     ``Un`` is the state at the start of the step; ``W`` holds the primitives of the stage's input on entry
     and those of its output on return.  The updates are in place because every cell is updated only after
     all face fluxes have been computed, from its own old values: no third conserved buffer and no second
-    primitive buffer, which keeps a block's working set in the L2 cache (measured: ~14 % of the grind
-    time on the paper grid).  L(U) is the semi-discrete right-hand side of physics.md 4.2 from the
+    primitive buffer, 16 rows of (x, lane) fewer in a block's working set, which had outgrown the 2 MB L2
+    cache (measured on the full model: 62.6 -> 58.0 ns per cell and step, the same bits; at 100 cells the
+    old code ran at 50 ns, at 200 at 58).  L(U) is the semi-discrete right-hand side of physics.md 4.2 from the
     primitives ``W`` of U (ghosts filled):
     HLLC fluxes of first-order cell values or MUSCL-reconstructed primitives, the non-conservative
     alpha_s and phase-energy terms, and (when enabled) the pore-wall heating beta_s Rdot 4 pi R^2 N_g of
@@ -411,7 +412,8 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     States are tuples of (x, lane) arrays, one per variable (``state.py`` order): each row that a lane
     loop writes is its own allocation, which with ``noalias`` spares LLVM every run-time overlap check.
 
-    Lanes with ``mask`` False get Us = U and keep W.  A lane whose relaxed state is inadmissible
+    Lanes with ``mask`` False get the stage's input (Us = Un in the first stage, unchanged in the second)
+    and keep W.  A lane whose relaxed state is inadmissible
     is failed (status, cell, time; ``mask`` cleared) and, as in a sequential sweep, its cells from the
     failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
