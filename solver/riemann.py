@@ -9,8 +9,8 @@ import math
 from numba import njit
 
 from .eos import hugoniot_pressure_log, isentrope_pressure_log
-from .vmath import log
 from .flags import INLINE
+from .vmath import log
 
 
 @njit(**INLINE)
@@ -59,15 +59,16 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     equivalent forms U*_K S_M + (0, P*, P* S_M) for the same reason; the phase energies, which are not
     conserved, use F_K + S_K (U*_K - U_K) (physics.md 4.2).
 
-    The flux is the composition of four kernels, which the time loop (scheme._face_fluxes) runs as three
-    lane loops: wave speeds (``hllc_waves``) and the upwind side's state (``hllc_upwind``), the logarithm
+    The flux is the composition of four kernels, which the time loop runs as four lane loops: the outer
+    wave speeds (``hllc_outer_waves``, in the reconstruction loop scheme._face_states_all), then in
+    scheme._face_fluxes the contact and the upwind side (``hllc_contact``, ``hllc_upwind``), the logarithm
     of the star density ratio, and the star state and fluxes (``hllc_star_flux``).  Each is branch-free so
     that the loops over realizations vectorise: the upwind side and the star-region state are evaluated
     and selected, never branched on (the unused star state of a supersonic face may be inf/NaN; it is
     discarded by the selects).
     """
-    left, sL, sR, sM, inv_SsM = hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2,
-                                           fixed, s_fixed)
+    rho_L, rho_R, sL, sR = hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2)
+    left, sM, inv_SsM = hllc_contact(rho_L, uL, pL, rho_R, uR, pR, sL, sR, fixed, s_fixed)
     S, star, ratio = hllc_upwind(left, uL, uR, sL, sR, inv_SsM)
     a = aL if left else aR
     rs = rsL if left else rsR
@@ -78,15 +79,6 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
     eh = ehL if left else ehR
     return hllc_star_flux(a, rs, rg, u, p, ng, eh, S, star, sM, inv_SsM, ratio, log(ratio), g1, pi1, g2, pi2,
                           hugoniot)
-
-
-@njit(**INLINE)
-def hllc_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2, fixed, s_fixed):
-    """Wave speeds of the HLLC fan: (left, S_L, S_R, S_M, 1/(S_K - S_M)) with K the upwind side of the
-    contact (``left``: S_M >= 0); the composition of hllc_outer_waves and hllc_contact."""
-    rho_L, rho_R, sL, sR = hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2)
-    left, sM, inv_SsM = hllc_contact(rho_L, uL, pL, rho_R, uR, pR, sL, sR, fixed, s_fixed)
-    return left, sL, sR, sM, inv_SsM
 
 
 @njit(**INLINE)

@@ -317,9 +317,10 @@ def _face_states(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, order, limiter):
         _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, False, False)
 
 
-# rows of the per-lane HLLC scratch (face_buffers), passed between the three lane loops of a face: contact
-# speed, 1/(S_K - S_M), upwind wave speed S_K, star flag, rho_K*/rho_K and its logarithm, S_L, S_R,
-# rho_L, rho_R, then the face state of the upwind side K (HW_K + W_A ... HW_K + W_EHS)
+# rows of the per-lane HLLC scratch (face_buffers), passed between the lane loops of a face
+# (_face_states_all, then the three of _face_fluxes): contact speed, 1/(S_K - S_M), upwind wave speed S_K,
+# star flag, rho_K*/rho_K and its logarithm, S_L, S_R, rho_L, rho_R, then the face state of the upwind
+# side K (HW_K + W_A ... HW_K + W_EHS)
 HW_SM, HW_INV, HW_S, HW_STAR, HW_RATIO, HW_LOG, HW_SL, HW_SR, HW_RL, HW_RR, HW_K = range(11)
 NHW = HW_K + NPRIM
 
@@ -403,9 +404,10 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     all face fluxes have been computed, from its own old values: no third conserved buffer and no second
     primitive buffer, 16 rows of (x, lane) fewer in a block's working set, which had outgrown the 2 MB L2
     cache (measured on the full model: 62.6 -> 58.0 ns per cell and step, the same bits; at 100 cells the
-    old code ran at 50 ns, at 200 at 58).  L(U) is the semi-discrete right-hand side of physics.md 4.2 from the
-    primitives ``W`` of U (ghosts filled):
-    HLLC fluxes of first-order cell values or MUSCL-reconstructed primitives, the non-conservative
+    old code ran at 50 ns, at 200 at 58).
+
+    L(U) is the semi-discrete right-hand side of physics.md 4.2 from the primitives ``W`` of U (ghosts
+    filled): HLLC fluxes of first-order cell values or MUSCL-reconstructed primitives, the non-conservative
     alpha_s and phase-energy terms, and (when enabled) the pore-wall heating beta_s Rdot 4 pi R^2 N_g of
     5.5 into alpha_s rho_s E_hs.  Each updated cell is relaxed at once (physics.md 4.3).
 
@@ -413,9 +415,9 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     loop writes is its own allocation, which with ``noalias`` spares LLVM every run-time overlap check.
 
     Lanes with ``mask`` False get the stage's input (Us = Un in the first stage, unchanged in the second)
-    and keep W.  A lane whose relaxed state is inadmissible
-    is failed (status, cell, time; ``mask`` cleared) and, as in a sequential sweep, its cells from the
-    failing one on keep the unrelaxed update and the old primitives.  ``div_out`` receives the
+    and keep W.  A lane whose relaxed state is inadmissible is failed (status, cell, time; ``mask``
+    cleared) and, as in a sequential sweep, its cells from the failing one on keep the unrelaxed update and
+    the old primitives.  ``div_out`` receives the
     face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx, or in the second (Heun) stage its average with
     ``div_prev``, the divergence of the first; ``bflux`` accumulates bw dt F of the tracked components at
     the two boundary faces.

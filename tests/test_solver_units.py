@@ -160,3 +160,47 @@ def test_cfl_step_uses_the_frozen_sound_speed():
     for n, t_end in ((11, 10.5 * dt), (10, 10.0 * dt * (1 - 1e-12))):
         out = integrate(U.copy(), np.array([0.0, t_end]), prm, [S.F_P], [600.0])
         assert out["steps"][0] == n
+
+
+def _physical_flux(a, rs, rg, u, p, ng, eh, g1, pi1, g2, pi2):
+    """The flux of the six-equation relaxation system of one relaxed state, written out (physics.md 4.2):
+    (u a, a rs u, (1-a) rg u, rho u^2 + p, (rho E + p) u, a rs e_s u, (1-a) rg e_g u, rho n_g u, a rs E_hs u)."""
+    ars, arg = a * rs, (1 - a) * rg
+    rho = ars + arg
+    ares = a * (p + g1 * pi1) / (g1 - 1)
+    areg = (1 - a) * (p + g2 * pi2) / (g2 - 1)
+    rE = ares + areg + 0.5 * rho * u * u
+    return np.array([a * u, ars * u, arg * u, rho * u * u + p, (rE + p) * u, ares * u, areg * u,
+                     rho * ng * u, ars * eh * u, u])
+
+
+@pytest.mark.parametrize("u", [-400.0, -30.0, 0.0, 45.0, 3500.0])
+@pytest.mark.parametrize("hugoniot", [False, True])
+def test_hllc_flux_is_consistent(u, hugoniot):
+    """HLLC is consistent: with the same relaxed state on both sides it returns that state's physical flux
+    (Toro 10.4; here through the wave fan, the star states and the upwind selection of riemann.hllc_flux,
+    which the time loop runs split into lane loops).  The supersonic state (3500 m/s > c_f ~ 3000 m/s) takes
+    the upwind flux itself, the others go through a star region."""
+    from solver.riemann import hllc_flux
+
+    state = (0.8, 1903.0, 1.1606 * 3, u, 2.0e7, 7.0e10, 40.0)
+    got = np.array(hllc_flux(*state, *state, HMX["g1"], HMX["pi1"], HMX["g2"], HMX["pi2"], hugoniot,
+                             False, 0.0))
+    ref = _physical_flux(*state, **HMX)
+    # per component, relative to its own size (to a velocity-independent scale where it vanishes, u = 0)
+    scale = np.abs(_physical_flux(*state[:3], 3000.0, *state[4:], **HMX))
+    assert np.all(np.abs(got - ref) <= 1e-12 * np.maximum(np.abs(ref), 1e-12 * scale)), got - ref
+
+
+def test_hllc_flux_at_a_wall_carries_no_mass():
+    """At a wall face (fixed contact speed 0, mirror ghost state) the mass, energy and scalar fluxes vanish
+    exactly and the momentum flux is the star pressure, above the wall-side pressure of a gas pushed into
+    the wall (physics.md 4.5)."""
+    from solver.riemann import hllc_flux
+
+    left = (0.8, 1903.0, 3.5, 60.0, 2.0e7, 7.0e10, 40.0)
+    mirror = (0.8, 1903.0, 3.5, -60.0, 2.0e7, 7.0e10, 40.0)
+    f = hllc_flux(*left, *mirror, HMX["g1"], HMX["pi1"], HMX["g2"], HMX["pi2"], False, True, 0.0)
+    fa, f_ars, f_arg, f_mom, f_ene, f_ares, f_areg, f_ng, f_eh, u_face = f
+    assert fa == 0.0 and f_ars == 0.0 and f_arg == 0.0 and f_ene == 0.0 and f_ng == 0.0 and f_eh == 0.0
+    assert u_face == 0.0 and f_mom > 2.0e7
