@@ -203,8 +203,8 @@ def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3, threads:
     ``threads`` = 1 (the workflow's chunk jobs are single-threaded) compiles the serial entry point only;
     > 1 also compiles the threaded one, which roughly doubles the cold compile time.  ``jobs`` = 2 compiles
     the largest kernel (scheme.stage, ~11 s cold) in a second process while this one compiles the others
-    (~6 s); the entry point then loads both from the cache and only links them (measured: 25 s -> 18 s
-    cold).  If the second process fails, its kernel is compiled here: slower, never wrong.
+    (~6 s); the entry point then loads both from the cache and only links them.  If the second process
+    fails, its kernel is compiled here: slower, never wrong.
     """
     import subprocess
 

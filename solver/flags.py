@@ -1,15 +1,14 @@
 """Numba compilation flags shared by every kernel.
 
-No fast-math flags at all (FASTMATH is empty), on purpose.  The lane loops are vectorised, and LLVM then
-runs some lanes of a batch in vector code and others in the scalar remainder of the same loop.  With
-'contract' (FMA fusion) or 'arcp' (reciprocal divisions) LLVM fuses and rewrites differently in the two,
-so a realization's bits would depend on its position in the batch (measured: they did; again with
-'contract' alone after batches were padded to whole vectors: serial runs then agreed, but the threaded entry
-point, a separately compiled copy of the kernels, fused differently, and tests/test_bench.py failed; the
-flag was worth 2-4 % of the grind time).  Plain IEEE arithmetic is the same in every lane.  What those
-flags bought is written out instead: fused multiply-adds where they pay (``vmath.fma`` in the elementary
-functions) and loop-invariant reciprocals (1/(gamma-1), ...) that LLVM hoists out of the lane loops.
-'reassoc' (design.md 7) would have the same problem and is not needed: no sum runs across lanes.
+No fast-math flags at all (FASTMATH is empty), on purpose: every realization must get the same bits
+whatever its lane, batch, block or thread (tests/test_bench.py checks this).  LLVM runs some lanes of a
+vectorised loop in vector code and others in its scalar remainder, and the threaded entry point is a
+separately compiled copy of the kernels; 'contract' (FMA fusion) and 'arcp' (reciprocal divisions) let LLVM
+rewrite each copy differently, so a realization's bits would depend on where it ran.  Plain IEEE arithmetic
+is the same everywhere.  What those flags would buy is written out instead: fused multiply-adds where they
+pay (``vmath.fma`` in the elementary functions) and loop-invariant reciprocals (1/(gamma-1), ...) that LLVM
+hoists out of the lane loops.  'reassoc' (design.md 7) would have the same problem and is not needed: no
+sum runs across lanes.  (The measurements behind this: docs/performance.md.)
 
 ``error_model="numpy"``: a float division by zero gives inf/NaN (caught by the admissibility guards)
 instead of raising, which removes a branch per division and lets the lane loops vectorise.
@@ -32,7 +31,7 @@ FASTMATH = set()
 
 
 def _prefer_512_bit_vectors():
-    """Let LLVM use 512-bit vectors on AVX-512 machines (about 15 % faster lane loops, bit-identical).
+    """Let LLVM use 512-bit vectors on AVX-512 machines (faster lane loops, the same bits).
 
     LLVM's tuning for recent Intel cores prefers 256-bit vectors ("prefer-256-bit") even where AVX-512
     exists.  The lane loops are throughput-bound floating-point code, which runs faster at full width; the

@@ -229,8 +229,8 @@ def _totals(U, out, dx):
 # inline='always' inlines the block loop's body into integrate_block at the Numba IR level, before any
 # LLVM work.  Numba re-optimizes and re-generates the machine code of every callee (stage, hotspot_step,
 # ...) in each caller's module, so each level of calls between the entry point and the kernels costs a
-# full compile of the kernels again (measured: ~5 s of the cold compile).  This function has no lane loop
-# of its own to vectorise, so it loses nothing by being inlined.
+# full compile of the kernels again.  This function has no lane loop of its own to vectorise, so it loses
+# nothing by being inlined.
 @njit(inline="always", **ALLOCATING)
 def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                    frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
@@ -415,9 +415,8 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
     U_in = np.ascontiguousarray(U, dtype=np.float64)
     n_real = U_in.shape[2]
     # pad the batch with copies of its last realization to a multiple of VECTOR_LANES, so that no lane runs
-    # in the scalar remainder of a lane loop (measured: a lane there costs ~4 vector lanes; a chunk of 100
-    # realizations has a block of 4 left over).  A lane's bits do not depend on its block (state.LANES), and
-    # the copies are dropped from every output.
+    # in the scalar remainder of a lane loop (several times the cost of a vector lane).  A lane's bits do not
+    # depend on its block (state.LANES), and the copies are dropped from every output.
     pad = (-n_real) % VECTOR_LANES
     U = np.concatenate([U_in, np.repeat(U_in[:, :, -1:], pad, axis=2)], axis=2) if pad else U_in
     nr = U.shape[2]

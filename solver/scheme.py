@@ -13,16 +13,17 @@ in the batch.
 One stage (physics.md 4.2-4.4) is two sweeps.  Over the faces: at face f the face states are
 reconstructed (MUSCL; the limited slope of each cell is computed once and carried to the next face) and
 the HLLC flux is computed into row f of the flux arrays of the block (~0.5 MB, in the L2 cache).  Over
-the cells: each is updated from its two face fluxes and relaxed at once (physics.md 4.3), in place (the
-face sweep has read every old primitive already).  No dU/dt array, no separate relaxation pass.  (A single
-fused sweep, updating cell f-1 right after face f from a two-face ring buffer, was measured 10 % slower:
-its loops keep ~60 arrays live at once, and their addresses spill.  Tiles of 8-32 cells, faces then
-cells, which keep the fluxes in the L1 cache, measured the same as one sweep.)
+the cells: each is updated from its two face fluxes and relaxed at once (physics.md 4.3), in place.  The
+in-place update is valid because the face sweep has read every old primitive before any cell changes, and a
+cell's update reads only its own old values and its two face fluxes.  No dU/dt array, no separate
+relaxation pass.  Two sweeps rather than one fused sweep: a fused sweep keeps ~60 arrays live in each loop,
+and their addresses spill.
 
 Lane loops are split where one dependency chain is too long for the out-of-order window to overlap
 successive vectors (the HLLC flux, the relaxation), and fused where a loop that keeps the divider busy
-(divisions and square roots, ~16-20 cycles per vector each) can run beside one that keeps the other units
-busy: the outer wave speeds beside the reconstruction, the relaxed pressure beside the cell update.
+(divisions and square roots) can run beside one that keeps the other units busy: the outer wave speeds
+beside the reconstruction, the relaxed pressure beside the cell update.  Any change to this split must keep
+the bits (tests/test_bench.py); what each form bought is in docs/performance.md.
 """
 import math
 
@@ -274,9 +275,8 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
     are constant at each call site, so one variant is compiled into each loop.  One loop over the lanes
     writes all 21 rows (each its own array).
 
-    The wave speeds are computed in the same loop: they take one division and two square roots per lane,
-    which keep the divider busy for ~56 cycles per vector of 8 lanes, time in which the other units do the
-    reconstruction (measured on the full model: 48.6 -> 47.2 ns per cell and step, the same bits).
+    The wave speeds are computed in the same loop: their division and two square roots per lane occupy the
+    divider while the other units do the reconstruction (docs/performance.md).
     """
     prev = 1 - cur
     w_a, w_rs, w_rg, w_u, w_p, w_ng, w_eh = W[W_A], W[W_RS], W[W_RG], W[W_U], W[W_P], W[W_NG], W[W_EHS]
@@ -331,17 +331,15 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
     (rows HW_RL .. HW_SR, from _face_states_all) into row ``cur`` of F (physics.md 4.2; riemann.hllc_flux).
 
     The flux is computed in three lane loops here (contact speed and upwind state, the logarithm of the
-    star density ratio, star state and fluxes), with the fan kept in the scratch rows HW, instead of one.
-    The fused loop was one dependency chain of ~300 cycles per vector (two divisions, a square root, a
-    logarithm and two exponentials in sequence) that filled the out-of-order window: it ran at ~1.1
-    instructions per cycle.  Shorter loops let the processor overlap the chains of successive vectors
-    (measured: 16.0 -> 11.4 ns per face and lane, the same bits; the logarithm fused back into either
-    neighbour measured 5-8 % slower on the whole step).
+    star density ratio, star state and fluxes), with the fan kept in the scratch rows HW.  In one loop the
+    two divisions, the square root, the logarithm and the two exponentials form a single dependency chain
+    per vector that fills the out-of-order window; in three, the chains of successive vectors overlap.  The
+    result is the composition of riemann.hllc_flux, lane by lane, with the same arithmetic.
 
     The upwind face state is selected in the first loop (into rows HW_K + k), where every face value but
-    n_g and E_hs also feeds the contact speed, and n_g, E_hs by a bit blend (vmath.pick).  Selected with
-    ``x if left else y`` in the loop that uses it, each pair of loads feeding only the select was merged by
-    LLVM into one load from a per-lane choice of two addresses: a gather instruction per primitive.
+    n_g and E_hs also feeds the contact speed, and n_g, E_hs by a bit blend (vmath.pick).  A select
+    ``x if left else y`` of two loads that feed nothing else is turned by LLVM into a gather instruction;
+    these forms avoid it.
     """
     nl = WL[W_A].shape[0]
     sm, inv, sk, star, ratio, lg = HW[HW_SM], HW[HW_INV], HW[HW_S], HW[HW_STAR], HW[HW_RATIO], HW[HW_LOG]
@@ -402,9 +400,7 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     ``Un`` is the state at the start of the step; ``W`` holds the primitives of the stage's input on entry
     and those of its output on return.  The updates are in place because every cell is updated only after
     all face fluxes have been computed, from its own old values: no third conserved buffer and no second
-    primitive buffer, 16 rows of (x, lane) fewer in a block's working set, which had outgrown the 2 MB L2
-    cache (measured on the full model: 62.6 -> 58.0 ns per cell and step, the same bits; at 100 cells the
-    old code ran at 50 ns, at 200 at 58).
+    primitive buffer, which keeps a block's working set inside the L2 cache.
 
     L(U) is the semi-discrete right-hand side of physics.md 4.2 from the primitives ``W`` of U (ghosts
     filled): HLLC fluxes of first-order cell values or MUSCL-reconstructed primitives, the non-conservative
@@ -491,8 +487,7 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_
     the result into ``pr_row`` (relax_pressure), in every lane.
 
     The relaxed pressure (a square root and a division) is computed in this loop of loads, stores and
-    additions, so that the divider works while the other units update the state (measured on the full
-    model: 46.3 -> 45.1 ns per cell and step, the same bits).
+    additions, so that the divider works while the other units update the state.
     """
     nl = dt.shape[0]
     us = F[F_USTAR]
