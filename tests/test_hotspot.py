@@ -14,9 +14,13 @@ HMX = dict(p0=1e5, rho0=1903.0, gamma=5.5, p_inf=3.1139e9, cv=1212.1)
 
 
 def T_core(p):
-    """Independent closed form of the solid Hugoniot temperature (physics.md 2, 5.3), numpy."""
-    g, pi, p0 = HMX["gamma"], HMX["p_inf"], HMX["p0"]
-    v = ((g + 1) * (p0 + pi) + (g - 1) * (p + pi)) / ((g + 1) * (p + pi) + (g - 1) * (p0 + pi)) / HMX["rho0"]
+    """Solid Hugoniot temperature (physics.md 5.3) derived here from the Rankine-Hugoniot energy jump
+    e(p, v) - e0 + (p + p0)(v - v0)/2 = 0 with e = (p + g pi) v/(g - 1), not from the closed form of
+    physics.md 2 that eos.hugoniot_volume_ratio implements: the jump is linear in v,
+    v [(p + g pi)/(g - 1) + (p + p0)/2] = v0 [(p0 + g pi)/(g - 1) + (p + p0)/2], and T = (p + pi) v/((g - 1) cv)."""
+    g, pi, p0, v0 = HMX["gamma"], HMX["p_inf"], HMX["p0"], 1.0 / HMX["rho0"]
+    p = np.asarray(p, float)
+    v = v0 * ((p0 + g * pi) / (g - 1) + 0.5 * (p + p0)) / ((p + g * pi) / (g - 1) + 0.5 * (p + p0))
     return (p + pi) * v / ((g - 1) * HMX["cv"])
 
 
@@ -45,9 +49,13 @@ def test_shell_average_closed_form(L, expected):
 
 
 def test_core_temperature_values():
+    """T_c on the solid Hugoniot: the PHYS values of physics.md 5.3, and the Rankine-Hugoniot energy jump
+    (T_core) from 1 bar to 10 GPa.  A wrong sign or a swapped (g + 1)/(g - 1) in the closed form, or the
+    authors' 1/(rho - v0), fails both."""
     for p, T in ((1e5, 300.000), (32.8e6, 302.58), (0.1e9, 307.85), (1e9, 376.88)):
         assert hugoniot_temperature(p, 1e5, 1903.0, 5.5, 3.1139e9, 1212.1) == pytest.approx(T, abs=0.01)
-        assert hugoniot_temperature(p, 1e5, 1903.0, 5.5, 3.1139e9, 1212.1) == pytest.approx(T_core(p), rel=1e-13)
+    for p in np.geomspace(1e5, 1e10, 40):
+        assert hugoniot_temperature(p, 1e5, 1903.0, 5.5, 3.1139e9, 1212.1) == pytest.approx(T_core(p), rel=1e-12)
 
 
 def test_surface_temperature_limits_and_monotonicity():
@@ -79,8 +87,13 @@ def test_surface_temperature_n1_by_hand():
 
 @pytest.mark.parametrize("T, expected", [(300, 2.17e-19), (600, 3.293), (650, 98.43), (700, 1810.6), (750, 22589)])
 def test_arrhenius_closed_form(T, expected):
+    """Z exp(-T*/T) against the values of physics.md 6.1 (Z = 5e19 1/s, T* = 2.65e4 K), with the PHYS gas mass
+    fraction 1.52e-4 as prefactor, and the two limits exp(0) = 1 and exp(-1).  A rate that drops the prefactor,
+    uses Z = 5e-19 (the paper's typo) or exp(-T/T*) fails."""
     assert arrhenius_rate(float(T), 1.0, 5e19, 2.65e4) == pytest.approx(expected, rel=5e-4)
-    assert arrhenius_rate(float(T), 1.52e-4, 5e19, 2.65e4) == pytest.approx(1.52e-4 * 5e19 * math.exp(-2.65e4 / T))
+    assert arrhenius_rate(float(T), 1.52e-4, 5e19, 2.65e4) == pytest.approx(1.52e-4 * expected, rel=5e-4)
+    assert arrhenius_rate(float(T), 2.0, 5e19, 0.0) == 1e20  # no activation barrier: prefactor * Z
+    assert arrhenius_rate(float(T), 1.0, 1.0, float(T)) == pytest.approx(math.exp(-1.0), rel=1e-15)
 
 
 def test_pure_translation_heats_nothing():
@@ -142,31 +155,56 @@ def test_compaction_wave_surface_temperature_bounds(compaction):
     assert T[i_cell, k] < T[i_cell, k_pass]
 
 
+def _isentropic_compaction(a, p, eps, g1, pi1, g2, pi2):
+    """Compress a mixture volume V = 1 by the fraction eps with both phases on their own isentropes and one
+    final pressure (the Kapila model's closure, physics.md 1.1): V_k(p') = a_k ((p + pi_k)/(p' + pi_k))^(1/g_k),
+    p' from sum_k V_k(p') = 1 - eps (Brent).  Returns (alpha_s', V_g'): the new solid fraction and gas volume."""
+    from scipy.optimize import brentq
+
+    def vol(q, ak, g, pi):
+        return ak * ((p + pi) / (q + pi)) ** (1.0 / g)
+
+    q = brentq(lambda q: vol(q, a, g1, pi1) + vol(q, 1 - a, g2, pi2) - (1 - eps), p * 0.5, p * 2.0 + 1e9,
+               xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=500)
+    Vs, Vg = vol(q, a, g1, pi1), vol(q, 1 - a, g2, pi2)
+    return Vs / (Vs + Vg), Vg
+
+
 def test_closed_form_rewrites_of_the_pore_model():
-    """The solver's division-free forms equal the textbook expressions of physics.md 5.1, 5.2, 5.5."""
+    """K (eq. 1e), 1 - K/alpha_g (5.2), the pore geometry (5.1) and the E_hs source (5.5) against values
+    derived independently of the solver's formulas: K and the radius rate from a small isentropic
+    compression of the two phases at equal final pressure, solved numerically (central differences in the
+    compression), and the geometry from its defining volumes.  A sign error in K, the wrong weights in its
+    denominator (alpha_k swapped), a radius rate without the 1/3, or heating on re-expansion fails."""
     from solver.hotspot import compaction_coefficient, compaction_heating, pore_geometry, radius_rate_factor
 
     rng = np.random.default_rng(5)
     g1, pi1, g2, pi2 = 5.5, 3.1139e9, 1.4, 0.0
-    for _ in range(200):
+    eps = 1e-5
+    for _ in range(60):
         a = rng.uniform(0.55, 0.99)
         p = 10 ** rng.uniform(5, 9)
         rs, rg = 1903.0 * rng.uniform(1, 1.05), 1.16 * rng.uniform(1, 8)
         n_pores = 10 ** rng.uniform(13, 15)
         ag = 1 - a
-        # K from eq. (1e) with rho_k c_k^2 = g_k (p + pi_k)
-        zs, zg = g1 * (p + pi1), g2 * (p + pi2)
-        K = (zg - zs) / (zs / a + zg / ag)
-        assert compaction_coefficient(a, rs, rg, p, g1, pi1, g2, pi2) == pytest.approx(K, rel=1e-13)
-        assert radius_rate_factor(a, p, g1, pi1, g2, pi2) == pytest.approx(1 - K / ag, rel=1e-12)
+        # D alpha_s/Dt = K d_x u with d_x u dt = dV/V = -eps: K = -d alpha_s/eps (central difference, O(eps^2))
+        a_plus, Vg_plus = _isentropic_compaction(a, p, eps, g1, pi1, g2, pi2)
+        a_minus, Vg_minus = _isentropic_compaction(a, p, -eps, g1, pi1, g2, pi2)
+        K = -(a_plus - a_minus) / (2 * eps)
+        assert compaction_coefficient(a, rs, rg, p, g1, pi1, g2, pi2) == pytest.approx(K, rel=1e-6)
+        # R^3 is proportional to the gas volume of the element (fixed pore count): D ln R/Dt = (1/3) D ln V_g/Dt,
+        # and (D ln R/Dt)/(d_x u) = (1/3)(1 - K/alpha_g)
+        dlnR_per_div = (math.log(Vg_plus) - math.log(Vg_minus)) / 3 / (-2 * eps)
+        assert radius_rate_factor(a, p, g1, pi1, g2, pi2) / 3 == pytest.approx(dlnR_per_div, rel=1e-6)
         R, Re, V3 = pore_geometry(ag, n_pores)
-        assert R == pytest.approx((3 * ag / (4 * math.pi * n_pores)) ** (1 / 3), rel=1e-13)
-        assert Re == pytest.approx((3 / (4 * math.pi * n_pores)) ** (1 / 3), rel=1e-13)
-        assert V3 == pytest.approx(Re ** 3 - R ** 3, rel=1e-11)
+        # the defining volumes: a pore of radius R per shell of radius R_e, N_g shells per unit volume
+        assert 4 / 3 * math.pi * R ** 3 * n_pores == pytest.approx(ag, rel=1e-13)
+        assert 4 / 3 * math.pi * Re ** 3 * n_pores == pytest.approx(1.0, rel=1e-13)
+        assert 4 / 3 * math.pi * V3 * n_pores == pytest.approx(a, rel=1e-11)
         beta, div = rng.uniform(1e5, 1e7), -10 ** rng.uniform(2, 5)
-        Rdot = -R * div / 3 * (1 - K / ag)
+        Rdot = -R * div * dlnR_per_div  # -DR/Dt under compression
         assert compaction_heating(beta, div, a, p, g1, pi1, g2, pi2) == pytest.approx(
-            beta * Rdot * 4 * math.pi * R ** 2 * n_pores, rel=1e-11)
+            beta * Rdot * 4 * math.pi * R ** 2 * n_pores, rel=1e-6)
         assert compaction_heating(beta, -div, a, p, g1, pi1, g2, pi2) == 0.0  # re-expansion heats nothing
 
 
