@@ -204,3 +204,99 @@ def test_hllc_flux_at_a_wall_carries_no_mass():
     fa, f_ars, f_arg, f_mom, f_ene, f_ares, f_areg, f_ng, f_eh, u_face = f
     assert fa == 0.0 and f_ars == 0.0 and f_arg == 0.0 and f_ene == 0.0 and f_ng == 0.0 and f_eh == 0.0
     assert u_face == 0.0 and f_mom > 2.0e7
+
+
+def _relaxation_reference(a1, p1, p2, ars, arg, mom, ene, g1, pi1, g2, pi2):
+    """The instantaneous relaxation of physics.md 4.3 step by step: the final pressure from sum_k alpha_k(p) = 1
+    by bisection-safe root finding (not the quadratic), the fractions from relaxation.relaxed_fraction, then
+    the mixture pressure from the conserved energy (relaxation.mixture_pressure) and the reinitialised phase
+    energies."""
+    from scipy.optimize import brentq
+
+    def excess(p):
+        return relaxed_fraction(a1, p1, p, g1, pi1) + relaxed_fraction(1 - a1, p2, p, g2, pi2) - 1.0
+
+    lo = -min(pi1, pi2) + 1e-9 * max(pi1, pi2, 1.0)
+    pr = brentq(excess, lo, 1e13, xtol=1e-12, rtol=4 * np.finfo(float).eps, maxiter=500)
+    a1n = relaxed_fraction(a1, p1, pr, g1, pi1)
+    rho = ars + arg
+    rho_e = ene - 0.5 * mom * mom / rho
+    pm = mixture_pressure(a1n, rho_e, g1, pi1, g2, pi2)
+    return pr, a1n, pm
+
+
+def test_fused_relaxation_of_the_time_loop_matches_the_textbook_steps():
+    """scheme.relax_cell_from with the pressure of scheme.relax_pressure (what every cell update of the time
+    loop runs, scheme._rk_cell then _update_cell) against the textbook steps of physics.md 4.3
+    (_relaxation_reference), on random states whose total energy is off the phase energies by a few percent,
+    as after a step (the non-conservative phase-energy updates do not sum to the conservative one).
+    Checked: the relaxed fraction, the mixture pressure of the reinitialisation, phase energies that sum to the
+    conserved internal energy, densities, 1/rho, 1/(alpha_s rho_s) and c_f.  A reset that keeps the relaxed
+    pressure, a mixture pressure formed with the old alpha_s, or a swapped K_1/K_2 fails."""
+    from solver.scheme import relax_cell_from, relax_pressure
+
+    rng = np.random.default_rng(21)
+    for g1, pi1, g2, pi2 in ((5.5, 3.1139e9, 1.4, 0.0), (4.4, 6e8, 1.4, 0.0), (1.62, 141e9, 2.43, 5.3e9)):
+        for _ in range(300):
+            a1 = rng.uniform(0.05, 0.95)
+            p1, p2 = 10 ** rng.uniform(5, 9, size=2)
+            rs, rg, u = 1000 * rng.uniform(0.5, 3), rng.uniform(0.5, 50), rng.uniform(-500, 500)
+            ars, arg = a1 * rs, (1 - a1) * rg
+            rho = ars + arg
+            ares = a1 * (p1 + g1 * pi1) / (g1 - 1)
+            areg = (1 - a1) * (p2 + g2 * pi2) / (g2 - 1)
+            mom = rho * u
+            ene = (ares + areg) * (1 + rng.uniform(-0.03, 0.03) * max(p1, p2) / (ares + areg)) + 0.5 * rho * u * u
+            pr_ref, a1n_ref, pm_ref = _relaxation_reference(a1, p1, p2, ars, arg, mom, ene, g1, pi1, g2, pi2)
+            if not (pm_ref + pi1 > 0 and pm_ref + pi2 > 0):
+                continue
+            pr = relax_pressure(a1, ares, areg, g1, pi1, g2, pi2)
+            scale = max(abs(pr_ref), pi1, pi2)
+            assert abs(pr - pr_ref) <= 1e-12 * scale
+            code, a1n, p, ares_n, areg_n, un, rsn, rgn, inv_rho, inv_ars, cf, skip = relax_cell_from(
+                a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2)
+            assert code == S.OK and not skip
+            assert a1n == pytest.approx(a1n_ref, rel=1e-11)
+            assert abs(p - pm_ref) <= 1e-11 * max(abs(pm_ref), pi1, pi2)
+            assert ares_n == pytest.approx(a1n * (p + g1 * pi1) / (g1 - 1), rel=1e-12)
+            assert areg_n == pytest.approx((1 - a1n) * (p + g2 * pi2) / (g2 - 1), rel=1e-12)
+            # the reinitialisation conserves total energy
+            assert ares_n + areg_n + 0.5 * mom * un == pytest.approx(ene, rel=1e-13)
+            assert un == pytest.approx(u, rel=1e-14) and inv_rho == pytest.approx(1 / rho, rel=1e-14)
+            assert rsn == pytest.approx(ars / a1n, rel=1e-12) and rgn == pytest.approx(arg / (1 - a1n), rel=1e-12)
+            assert inv_ars == pytest.approx(1 / ars, rel=1e-12)
+            c2 = (a1n * g1 * (p + pi1) + (1 - a1n) * g2 * (p + pi2)) / rho  # sum_k Y_k c_k^2 (physics.md 1.1)
+            assert cf == pytest.approx(np.sqrt(c2), rel=1e-12)
+
+
+def test_fused_relaxation_skip_and_failure_codes():
+    """The documented exception of physics.md 4.3: where the reinitialised mixture pressure is inadmissible
+    but the relaxed one is not, the cell keeps the relaxed pressure and its phase energies and reports a
+    skip.  An inadmissible input is reported with the first failing check of the documented order (non-finite,
+    then alpha_s or partial densities, then the relaxed pressure).  A skip that is not reported, or that keeps
+    the inadmissible reinitialised pressure, fails; so does a wrong precedence of the codes."""
+    from solver.scheme import relax_cell_from, relax_pressure
+
+    g1, pi1, g2, pi2 = HMX["g1"], HMX["pi1"], HMX["g2"], HMX["pi2"]
+    a1, p1, p2, rs, rg = 0.8, 1e5, 1e5, 1903.0, 1.1606
+    ars, arg = a1 * rs, (1 - a1) * rg
+    ares, areg = a1 * (p1 + g1 * pi1) / (g1 - 1), (1 - a1) * (p2 + g2 * pi2) / (g2 - 1)
+    pr = relax_pressure(a1, ares, areg, g1, pi1, g2, pi2)
+    assert pr == pytest.approx(1e5, rel=1e-6)
+    # total energy well below what the relaxed phases hold: the mixture closure gives p < 0 = -p_inf of air
+    ene = 0.5 * a1 * g1 * pi1 / (g1 - 1)
+    code, a1n, p, ares_n, areg_n, *_, skip = relax_cell_from(a1, ars, arg, 0.0, ene, ares, areg, pr, g1, pi1, g2,
+                                                             pi2)
+    assert code == S.OK and skip
+    assert p == pr and ares_n == pytest.approx(a1n * (pr + g1 * pi1) / (g1 - 1), rel=1e-14)
+    assert areg_n == pytest.approx((1 - a1n) * pr / (g2 - 1), rel=1e-14)
+    e0 = ares + areg
+    cases = [((a1, ars, arg, 0.0, np.nan, ares, areg, pr), S.FAIL_NAN),
+             ((1.2, ars, arg, 0.0, e0, ares, areg, pr), S.FAIL_ALPHA),
+             ((1.2, ars, arg, 0.0, np.inf, ares, areg, pr), S.FAIL_NAN),
+             ((a1, -ars, arg, 0.0, e0, ares, areg, pr), S.FAIL_ALPHA),
+             ((a1, ars, arg, 0.0, e0, ares, areg, -2 * pi1), S.FAIL_PRESSURE),
+             ((a1, ars, arg, 0.0, e0, ares, areg, np.nan), S.FAIL_PRESSURE),
+             ((1.2, ars, arg, 0.0, e0, ares, areg, -2 * pi1), S.FAIL_ALPHA)]
+    for args, expected in cases:
+        assert relax_cell_from(*args, g1, pi1, g2, pi2)[0] == expected, (args, expected)
