@@ -300,3 +300,47 @@ def test_fused_relaxation_skip_and_failure_codes():
              ((1.2, ars, arg, 0.0, e0, ares, areg, -2 * pi1), S.FAIL_ALPHA)]
     for args, expected in cases:
         assert relax_cell_from(*args, g1, pi1, g2, pi2)[0] == expected, (args, expected)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.parametrize("hugoniot", [False, True])
+@pytest.mark.parametrize("fixed, s_fixed", [(False, 0.0), (True, 0.0), (True, 60.0)])
+def test_lane_wise_hllc_is_the_scalar_flux_bit_for_bit(order, hugoniot, fixed, s_fixed):
+    """The face sweep of the time loop (scheme._face_states, which reconstructs and computes the outer
+    waves, then scheme._face_fluxes, three lane loops with the upwind side selected by value and by bit
+    blend) gives exactly the bits of riemann.hllc_flux on the same face states, lane by lane: subsonic,
+    supersonic both ways, strong compressions (where the Hugoniot star state falls back to the isentrope),
+    walls and pistons.  Picking the wrong side's n_g or E_hs, a swapped row of the fan scratch, or a
+    lane loop that reads another lane's wave speeds fails."""
+    from solver.riemann import hllc_flux
+    from solver.scheme import F_USTAR, _face_fluxes, _face_states, face_buffers, primitive_buffers
+
+    rng = np.random.default_rng(31 + order + 2 * hugoniot)
+    g1, pi1, g2, pi2 = HMX["g1"], HMX["pi1"], HMX["g2"], HMX["pi2"]
+    nl = 24
+    ncell = 6
+    W = primitive_buffers(ncell, nl)
+    W[S.W_A][:] = rng.uniform(0.55, 0.99, (ncell, nl))
+    W[S.W_RS][:] = 1903.0 * rng.uniform(1.0, 1.05, (ncell, nl))
+    W[S.W_RG][:] = 1.16 * rng.uniform(1.0, 8.0, (ncell, nl))
+    W[S.W_U][:] = rng.choice([-1, 1], (ncell, nl)) * 10 ** rng.uniform(-1, 3.7, (ncell, nl))
+    W[S.W_P][:] = 10 ** rng.uniform(5, 9, (ncell, nl))
+    W[S.W_NG][:] = 1e11 * rng.uniform(0.5, 2, (ncell, nl))
+    W[S.W_EHS][:] = rng.uniform(0, 500, (ncell, nl))
+    W[S.W_U][:, :4] = [[4000.0], [4000.0], [-4000.0], [-4000.0], [4000.0], [4000.0]]  # supersonic faces
+    W[S.W_U][:3, 4:8], W[S.W_U][3:, 4:8] = 3000.0, -3000.0  # head-on: strong compression at face 3
+    F, Sl, WL, WR, HW = face_buffers(ncell, nl)
+    c = 3  # the face between cells 2 and 3 (with cells 1 and 4 for the MUSCL slopes)
+    _face_states(W, c - 1, WL, WR, Sl, 1, HW, g1, pi1, g2, pi2, order, 0)  # slopes of the left cell
+    _face_states(W, c, WL, WR, Sl, 0, HW, g1, pi1, g2, pi2, order, 0)
+    _face_fluxes(WL, WR, F, HW, 0, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
+    if order == 1:
+        for k in range(S.NPRIM):
+            assert np.array_equal(WL[k], W[k][c - 1]) and np.array_equal(WR[k], W[k][c])
+    rows = (S.A_S, S.ARS, S.ARG, S.MOM, S.ENE, S.ARES, S.AREG, S.NGP, S.EHS, F_USTAR)
+    for r in range(nl):
+        left = [WL[k][r] for k in range(S.NPRIM)]
+        right = [WR[k][r] for k in range(S.NPRIM)]
+        ref = hllc_flux(*left, *right, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
+        got = [F[q][0, r] for q in rows]
+        assert np.array_equal(np.array(got), np.array(ref), equal_nan=True), (r, np.array(got) - np.array(ref))
