@@ -139,3 +139,54 @@ def test_acoustic_limit_travels_at_the_wood_speed():
     print("acoustic front", sigma, "Wood", c_w)
     assert sigma == pytest.approx(c_w, rel=0.01)
     assert float(u.isel(t=-1).max()) == pytest.approx(cfg.boundary.left.velocity, rel=0.05)
+
+
+def _l1_of(name, cells, **options):
+    """Relative L1 errors of p, u, rho against the exact solution at t_end, second order, with options."""
+    ds = run(name, grid__cells=cells, **options)
+    cfg = config(name, grid__cells=cells)
+    _, _, ex = _exact(cfg, ds.x.values)
+    return {v: np.sum(np.abs(ds[v].isel(t=-1).values - ex[v])) / np.sum(np.abs(ex[v])) for v in ("p", "u", "rho")}
+
+
+@pytest.mark.parametrize("name, cells", [("toro_test1", 400), ("water_air_shock_tube", 500)])
+def test_van_leer_limiter_in_a_flow_run(name, cells):
+    """``limiter: vanleer`` against the exact Riemann solution (physics.md 9.1, 9.2): within 1 % in L1 for p, u
+    and rho, and closer than minmod in every variable, as a less dissipative limiter must be on these
+    problems (minmod 0.31-0.89 %, van Leer 0.21-0.76 % at these resolutions).  The option not reaching the
+    kernels (equal errors), or a van Leer slope that is not limited (oscillations at the shock), fails."""
+    mm = _l1_of(name, cells)
+    vl = _l1_of(name, cells, model__limiter="vanleer")
+    for v in ("p", "u", "rho"):
+        assert vl[v] < 0.01, (v, vl)
+        assert vl[v] < 0.95 * mm[v], (v, vl, mm)
+    ds = run(name, grid__cells=cells, model__limiter="vanleer")
+    assert ds.alpha_s.min() > 0 and ds.alpha_s.max() < 1 and (ds.p > 0).all()
+    # no new extrema: the pressure stays within the initial states' range (a TVD limiter)
+    cfg = config(name)
+    p_lo, p_hi = sorted((cfg.initial.left.p, cfg.initial.right.p))
+    assert float(ds.p.min()) >= p_lo * (1 - 1e-6) and float(ds.p.max()) <= p_hi * (1 + 1e-6)
+
+
+def test_hugoniot_star_states_in_the_compaction_wave():
+    """``star_state: hugoniot`` (physics.md 4.2 option): on the HMX-air compaction wave the per-face compressions
+    are ~1.02, where the phase Hugoniot and isentrope agree to third order, so front speed, plateau pressure and
+    compacted alpha_s agree with the isentrope run to 1e-4 (physics.md 11) and with the phase-Hugoniot jump of
+    physics.md 9.5 to 5 %; on the water-air tube the plateaus stay within 2 % of the exact solution.  The
+    option not reaching the kernels (the same bits as the isentrope run), or a wrong Hugoniot branch (which
+    moves the jump by far more than 1e-4), fails."""
+    cfg = config("hmx_air_compaction")
+    jump = piston_jump(_mixture_phases(cfg), 1e5, cfg.boundary.left.velocity)
+    out = {}
+    for star in ("isentrope", "hugoniot"):
+        ds = run("hmx_air_compaction", model__star_state=star)
+        a_1 = float(np.median(ds.alpha_s.values[20:60, -1]))
+        s = front_speed(ds, "alpha_s", 0.5 * (0.8 + a_1), cfg.time.t_end / 2)
+        out[star] = (s, float(np.median(ds.p.values[20:60, -1])), a_1, ds.p.values)
+    (s_i, p_i, a_i, P_i), (s_h, p_h, a_h, P_h) = out["isentrope"], out["hugoniot"]
+    assert not np.array_equal(P_i, P_h)
+    assert s_h == pytest.approx(s_i, rel=1e-4) and p_h == pytest.approx(p_i, rel=1e-4)
+    assert a_h == pytest.approx(a_i, abs=1e-4)
+    assert s_h == pytest.approx(jump["sigma"], rel=0.05) and p_h == pytest.approx(jump["p1"], rel=0.05)
+    err = _l1_of("water_air_shock_tube", 500, model__star_state="hugoniot")
+    assert max(err.values()) < 0.01, err
