@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import tempfile
 import time as _time
 from pathlib import Path
@@ -280,10 +281,21 @@ def chunk_dataset(cfg, sigma_index: int, chunk: int, threads=1) -> xr.Dataset:
     return ds
 
 
+KILL_ENV = "HOTSPOTS_INJECT_KILL"
+
+
+def _killed_here(point) -> None:
+    """Fault injection for the robustness tests: HOTSPOTS_INJECT_KILL="during_write" or "before_rename"
+    makes the writer kill its own process (SIGKILL, no clean-up runs) at that point."""
+    if os.environ.get(KILL_ENV, "") == point:
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
 def write_netcdf(ds: xr.Dataset, path, dtype="float32") -> None:
     """Write atomically: a temporary file in the same folder, then rename (design.md 5).
 
-    Float fields are stored as ``dtype`` with zlib + shuffle, chunked by whole realizations.
+    Float fields are stored as ``dtype`` with zlib + shuffle, chunked by whole realizations.  A process
+    killed at any point leaves nothing under ``path`` (at most a hidden ``.<name>.*.tmp`` beside it).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -298,7 +310,12 @@ def write_netcdf(ds: xr.Dataset, path, dtype="float32") -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
+        if os.environ.get(KILL_ENV, "") == "during_write":  # a partial file: half of the variables
+            part = list(ds.data_vars)[: max(1, len(ds.data_vars) // 2)]
+            ds[part].to_netcdf(tmp, engine="netcdf4", encoding={k: enc[k] for k in part})
+            _killed_here("during_write")
         ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
+        _killed_here("before_rename")
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.reduce import reduce_sigma
-from pipeline.simulate import INJECT_ENV, chunk_dataset, write_netcdf
+from pipeline.simulate import INJECT_ENV, KILL_ENV, chunk_dataset, write_netcdf
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = ROOT / "configs" / "quick.yaml"
@@ -147,5 +147,33 @@ def test_killed_chunk_job_leaves_no_file_and_rerun_is_bit_identical(tmp_path):
     ref = tmp_path / "ref.nc"
     assert subprocess.run(args[:-5] + [str(ref)] + args[-4:], capture_output=True).returncode == 0
     with xr.open_dataset(out) as a, xr.open_dataset(ref) as b:
+        for v in a.data_vars:
+            np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
+
+
+@pytest.mark.parametrize("point", ["during_write", "before_rename"])
+def test_chunk_job_killed_inside_the_writer_leaves_no_file_and_rerun_is_bit_identical(point, tmp_path):
+    """SIGKILL inside write_netcdf (fault injection, pipeline.simulate.KILL_ENV): once half of the variables
+    are in the temporary file, and once with the whole file written but not yet renamed.  Nothing may exist
+    under the final name (a writer that wrote to it directly, or renamed before it finished, fails here);
+    the temporary file shows the kill happened inside the write; the rerun equals an uninterrupted run bit
+    for bit."""
+    out = tmp_path / "chunk.nc"
+    args = [sys.executable, "-m", "pipeline.cli", "run-chunk", str(QUICK), "--sigma-index", "1", "--chunk", "0",
+            "-o", str(out)]
+    killed = subprocess.run(args, capture_output=True, text=True, env=dict(os.environ, **{KILL_ENV: point}))
+    assert killed.returncode == -signal.SIGKILL, killed.stderr[-2000:]
+    assert not out.exists()
+    left = [p.name for p in tmp_path.iterdir()]
+    assert len(left) == 1 and left[0].startswith(".chunk.nc.") and left[0].endswith(".tmp"), left
+    with xr.open_dataset(tmp_path / left[0]) as partial:  # what the writer had written when it died
+        n_partial = len(partial.data_vars)
+    env = {k: v for k, v in os.environ.items() if k != KILL_ENV}
+    assert subprocess.run(args, capture_output=True, env=env).returncode == 0
+    ref = tmp_path / "ref.nc"
+    assert subprocess.run(args[:-1] + [str(ref)], capture_output=True, env=env).returncode == 0
+    with xr.open_dataset(out) as a, xr.open_dataset(ref) as b:
+        assert set(a.data_vars) == set(b.data_vars)
+        assert (n_partial < len(a.data_vars)) == (point == "during_write")
         for v in a.data_vars:
             np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
