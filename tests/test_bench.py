@@ -108,25 +108,73 @@ def test_elementary_functions_are_accurate():
 
 
 def test_bench_prints_one_json_object(capsys):
-    res = run_bench(cells=16, realizations=4, steps=5, threads=[1])
-    printed = json.loads(capsys.readouterr().out)
-    assert printed == json.loads(json.dumps(res))
-    assert printed["cells"] == 16 and printed["realizations"] == 4 and printed["steps"] > 0
-    for key in ("ns_per_cell_step", "ns_per_cell_eq_rhs"):
-        assert set(printed[key]) == {"first_order", "second_order", "full"}
-        for variant in printed[key].values():
-            assert set(variant) == {"1"} and variant["1"] > 0
-    for key in ("compile_s", "cpu", "numba", "threading_layer"):
-        assert key in printed
+    """`hotspots bench` prints exactly one line of JSON whose numbers mean what bench.py says: the step counts
+    are those of the same problems integrated here (paper problem, first order at CFL 0.8, second order at
+    0.5, ``steps`` fixed steps' worth of time), the grind times obey ns_per_cell_step = NVAR * order *
+    ns_per_cell_eq_rhs, and the whole run is configs/paper.yaml (34 us, 171 frames every 0.2 us) with
+    ns_per_cell_step = 1e9 wall_s / (cells * steps * realizations).  A normalisation that forgets the
+    realizations or the order, a step count of another problem, or extra output on stdout fails."""
+    from pipeline.bench import C_EST, FIELDS
+    from pipeline.simulate import output_times
+
+    res = run_bench(cells=16, realizations=4, steps=5, threads=[1], repeats=1)
+    out = capsys.readouterr().out
+    assert out.endswith("\n") and out.count("\n") == 1
+    printed = json.loads(out)
+    assert printed["cells"] == 16 and printed["realizations"] == 4
+    steps = printed["steps"] if isinstance(printed["steps"], dict) else dict.fromkeys(
+        ("first_order", "second_order", "full"), printed["steps"])
+    for name, (order, hotspot) in (("first_order", (1, 0)), ("second_order", (2, 0)), ("full", (2, 1))):
+        prm = paper_params(16, order, hotspot)
+        t_end = 5 * prm.cfl * prm.dx / C_EST
+        direct = integrate(paper_state(prm, 16, 4), np.array([0.0, t_end]), prm, FIELDS, paper_thresholds())
+        assert steps[name] == pytest.approx(direct["steps"].mean(), rel=1e-12), name
+        assert steps[name] >= 5  # the bed's c_f (~3000 m/s) is at least C_EST
+        per_step, per_rhs = printed["ns_per_cell_step"][name], printed["ns_per_cell_eq_rhs"][name]
+        assert set(per_step) == set(per_rhs) == {"1"} and per_step["1"] > 0
+        assert per_step["1"] == pytest.approx(S.NVAR * order * per_rhs["1"], rel=1e-12)
     whole = printed["whole_run"]
-    # the whole paper problem: every saved frame of configs/paper.yaml, many more steps than the fixed count
-    assert whole["t_end"] == pytest.approx(34e-6) and whole["frames"] == 171 and whole["steps"] > 5
-    assert set(whole["ns_per_cell_step"]) == {"1"} and whole["ns_per_cell_step"]["1"] > 0
+    paper_times = output_times(load_config(ROOT / "configs" / "paper.yaml"))
+    assert whole["frames"] == paper_times.size == 171 and whole["t_end"] == pytest.approx(paper_times[-1])
+    assert whole["ns_per_cell_step"]["1"] == pytest.approx(
+        1e9 * whole["wall_s"]["1"] / (16 * whole["steps"] * 4), rel=1e-9)
+    assert whole["steps"] > 100 * steps["full"] / 5 * 0.5  # the whole 34 us, not the fixed-step window
+    for key in ("compile_s", "cpu", "cores", "numba", "lanes", "threading_layer"):
+        assert key in printed
+    assert printed["lanes"] == S.LANES and res["cells"] == 16
 
 
-def test_warm_up_runs_the_configs_kernels():
-    cfg = load_config(ROOT / "configs" / "verification" / "hmx_air_compaction.yaml")
-    warm_up(cfg, threads=2)  # compiles (or loads) the serial and the threaded entry points; must not raise
+def test_warm_up_fills_the_cache_the_runs_load(tmp_path):
+    """`hotspots warmup` (bench.warm_up) compiles every kernel a run of the config needs, with the run's types:
+    in a fresh Numba cache, a second process that then runs the config (a short deterministic run, the
+    serial entry point of the chunk jobs) finds every solver kernel in the cache and compiles none.  A warm-up
+    that compiles with other argument types (a list where the run passes an array, int thresholds, another
+    field count) or misses a kernel fails, naming the kernel."""
+    import os
+    import subprocess
+    import sys
+
+    cfg_path = ROOT / "configs" / "verification" / "hmx_air_compaction.yaml"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), NUMBA_NUM_THREADS="1")
+    warm = subprocess.run([sys.executable, "-m", "pipeline.cli", "warmup", str(cfg_path), "--jobs", "2"], env=env,
+                          capture_output=True, text=True, timeout=900, cwd=ROOT)
+    assert warm.returncode == 0, warm.stderr[-2000:]
+    code = (
+        "import pipeline, numba\n"
+        "from pipeline.config import load_config\n"
+        "from pipeline.simulate import deterministic_dataset\n"
+        "from solver import integrate as I, scheme as SC\n"
+        f"cfg = load_config({str(cfg_path)!r}, ['time.t_end=1.0e-6', 'time.output_interval=0.5e-6', 'analysis.probe.t=1.0e-6'])\n"
+        "deterministic_dataset(cfg)\n"
+        "kernels = [k for m in (I, SC) for k in vars(m).values() if isinstance(k, numba.core.dispatcher.Dispatcher)]\n"
+        "used = [k for k in kernels if k.signatures]\n"
+        "print(len(used), sorted(k.__name__ for k in used if k.stats.cache_misses or not k.stats.cache_hits))\n"
+    )
+    run_ = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900,
+                          cwd=ROOT)
+    assert run_.returncode == 0, run_.stderr[-2000:]
+    n_used, compiled = run_.stdout.split(" ", 1)
+    assert int(n_used) >= 1 and compiled.strip() == "[]", f"compiled after the warm-up: {compiled}"
 
 
 def test_standalone_kernels_have_the_types_of_the_time_loop(tmp_path):
