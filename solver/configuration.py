@@ -84,13 +84,6 @@ def configuration_slope_c(a, A, m, n, a0, g0, dg0):
 
 
 @njit(**INLINE)
-def configuration_energy_slope(a, A, m, n, a0):
-    """dB_s/dalpha_s in J/kg (physics.md 3)."""
-    g0, dg0 = configuration_constants(m, a0)
-    return configuration_slope_c(a, A, m, n, a0, g0, dg0)
-
-
-@njit(**INLINE)
 def configuration_pressure_c(a, rho_s, A, m, n, a0, g0, dg0):
     """beta_s = alpha_s rho_s dB_s/dalpha_s in Pa with precomputed (g(a0), g'(a0)) (physics.md 1.2, 3)."""
     return a * rho_s * configuration_slope_c(a, A, m, n, a0, g0, dg0)

@@ -6,7 +6,7 @@ the lane loops of scheme.py and integrate.py, so they are branch-free (selects) 
 from numba import njit
 
 from .flags import INLINE
-from .vmath import exp, log
+from .vmath import exp
 
 
 @njit(**INLINE)
@@ -25,12 +25,6 @@ def volumetric_energy(p, gamma, p_inf):
 def temperature(rho, p, gamma, p_inf, cv):
     """T(rho, p) = (p + p_inf)/((gamma - 1) rho cv) (Le Metayer closure; NOT e/cv, physics.md 2)."""
     return (p + p_inf) / ((gamma - 1.0) * rho * cv)
-
-
-@njit(**INLINE)
-def sound_speed_sq(rho, p, gamma, p_inf):
-    """c^2 = gamma (p + p_inf)/rho."""
-    return gamma * (p + p_inf) / rho
 
 
 @njit(**INLINE)
@@ -53,35 +47,25 @@ def hugoniot_temperature(p, p0, rho0, gamma, p_inf, cv):
 
 
 @njit(**INLINE)
-def isentrope_pressure(p, ratio, gamma, p_inf):
-    """Phase pressure after a density change rho*/rho = ratio along the isentrope: (p+pi) ratio^g - pi.
-
-    ratio^g is evaluated as exp(g ln ratio) by the vectorisable vmath kernels (within ~1 ulp here, where
-    ratio is close to 1), not by the C library's pow.
-    """
-    return isentrope_pressure_log(p, log(ratio), gamma, p_inf)
-
-
-@njit(**INLINE)
 def isentrope_pressure_log(p, log_ratio, gamma, p_inf):
-    """``isentrope_pressure`` from ln(rho*/rho): both phases of an HLLC star state share one logarithm."""
+    """Phase pressure after a density change rho*/rho along the isentrope, (p + pi)(rho*/rho)^g - pi, from
+    ln(rho*/rho): both phases of an HLLC star state share one logarithm (physics.md 4.2).
+
+    The power is exp(g ln ratio) by the vectorisable vmath kernels (within ~1 ulp here, where the ratio is
+    close to 1), not the C library's pow.
+    """
     return (p + p_inf) * exp(gamma * log_ratio) - p_inf
 
 
 @njit(**INLINE)
-def hugoniot_pressure(p, ratio, gamma, p_inf):
-    """Phase pressure after rho*/rho = ratio along the Hugoniot (rational; valid for ratio < (g+1)/(g-1)).
-
-    p* = (p+pi) [(g+1) ratio - (g-1)] / [(g+1) - (g-1) ratio] - pi.  Falls back to the isentrope where the
-    Hugoniot is undefined (physics.md 4.2).  Both branches are evaluated and one is selected, which keeps
-    the lane loops branch-free.
-    """
-    return hugoniot_pressure_log(p, ratio, log(ratio), gamma, p_inf)
-
-
-@njit(**INLINE)
 def hugoniot_pressure_log(p, ratio, log_ratio, gamma, p_inf):
-    """``hugoniot_pressure`` with ln(ratio) given (for the isentrope fallback)."""
+    """Phase pressure after rho*/rho = ratio along the phase Hugoniot (physics.md 4.2 option); ln(ratio) is
+    given for the isentrope fallback.
+
+    p* = (p + pi) [(g+1) ratio - (g-1)] / [(g+1) - (g-1) ratio] - pi is rational, with a pole at
+    ratio = (g+1)/(g-1).  Where the denominator is at most 5 % of g + 1 the isentrope is used instead.  Both
+    branches are evaluated and one is selected, which keeps the lane loops branch-free.
+    """
     den = (gamma + 1.0) - (gamma - 1.0) * ratio
     hug = (p + p_inf) * ((gamma + 1.0) * ratio - (gamma - 1.0)) / den - p_inf
     return isentrope_pressure_log(p, log_ratio, gamma, p_inf) if den <= 0.05 * (gamma + 1.0) else hug
