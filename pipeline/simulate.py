@@ -30,7 +30,15 @@ FIELD_META = {
     "T_ps": ("K", "pore-surface (hot-spot) temperature"),
     "rate": ("s-1", "Arrhenius reaction rate"),
     "E_hs": ("J kg-1", "hot-spot heat per unit solid mass"),
+    "inflow_fraction": ("1", "fraction of material that entered through the piston face (passive tracer; "
+                             "bed material where < 0.5)"),
 }
+# the tracer of injected material is always saved: every statistic needs it (bed material only)
+ALWAYS_SAVED = ("inflow_fraction",)
+# exact quantities (per-step accumulators, per-realization diagnostics) are stored as float64 whatever
+# output.dtype says; output.dtype applies to the sampled frames only
+EXACT_VARS = ("time_above", "longest_above", "T_ps_max", "T_ps_time_integral", "rate_time_integral", "bed_time",
+              "alpha_s_initial")
 FIELD_CODE = {name: code for code, name in enumerate(S.FIELD_NAMES)}
 
 
@@ -134,13 +142,18 @@ def _injected(label) -> bool:
     return label in {s.strip() for s in os.environ.get(INJECT_ENV, "").split(",") if s.strip()}
 
 
+def saved_fields(cfg):
+    """output.fields plus the fields every product needs (ALWAYS_SAVED), in that order."""
+    return tuple(cfg.output.fields) + tuple(f for f in ALWAYS_SAVED if f not in cfg.output.fields)
+
+
 def _run(cfg, alpha_s, threads=1, labels=None):
     prm = solver_params(cfg)
     U = initial_state(cfg, prm, alpha_s)
     for k, label in enumerate(labels or []):
         if _injected(label):
             U[S.A_S, S.NG + cfg.grid.cells // 2, k] = 1.5  # alpha_s outside (0, 1): the solver must stop it
-    field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
+    field_ids = [FIELD_CODE[f] for f in saved_fields(cfg)]
     t0 = _time.perf_counter()
     out = integrate(U, output_times(cfg), prm, field_ids, np.asarray(cfg.analysis.T_ig, float), threads=threads)
     out["wall_time"] = _time.perf_counter() - t0
@@ -197,15 +210,33 @@ def _diagnostics(cfg, out, dims):
 def _result_vars(cfg, out):
     """Labelled fields, exact accumulators and diagnostics of a batch, dims led by ``realization``."""
     data = {}
-    for q, name in enumerate(cfg.output.fields):
+    for q, name in enumerate(saved_fields(cfg)):
         units, long = FIELD_META[name]
         data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
-                      {"units": units, "long_name": long})
+                      {"units": units, "long_name": long,
+                       "comment": "sampled at the output times (time.output_interval), not averaged"})
+    bed = "; bed material only (inflow_fraction < 0.5 at the end of the step)"
+    step_rule = "sum over every time step of dt times the step's end value" + bed
     data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
-                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
+                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)" + bed,
+                           "cell_methods": "t: sum"})
     data["longest_above"] = (("realization", "x", "T_ig"), np.transpose(out["longest_above"], (2, 1, 0)),
-                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"})
-    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T, {"units": "K", "long_name": "maximum of T_ps over all steps"})
+                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"
+                              + bed, "cell_methods": "t: maximum"})
+    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T,
+                        {"units": "K", "long_name": "maximum of T_ps over all steps" + bed, "cell_methods": "t: maximum"})
+    data["T_ps_time_integral"] = (("realization", "x"), out["T_ps_int"].T,
+                                  {"units": "K s", "long_name": "time integral of T_ps (exact per step)",
+                                   "comment": step_rule, "cell_methods": "t: sum"})
+    data["rate_time_integral"] = (("realization", "x"), out["rate_int"].T,
+                                  {"units": "1", "long_name": "time integral of the reaction rate (exact per step)",
+                                   "comment": "integral of Rdot dt in the cell: the reaction progress (expected "
+                                              "number of Arrhenius events per reacting unit) without depletion; "
+                                              + step_rule, "cell_methods": "t: sum"})
+    data["bed_time"] = (("realization", "x"), out["bed_time"].T,
+                        {"units": "s", "long_name": "time the cell held bed material (inflow_fraction < 0.5)",
+                         "comment": "sum of dt over the steps that end with bed material in the cell",
+                         "cell_methods": "t: sum"})
     data.update(_diagnostics(cfg, out, ("realization",)))
     return data
 
@@ -291,7 +322,7 @@ def write_netcdf(ds: xr.Dataset, path, dtype="float32") -> None:
     for name, var in ds.data_vars.items():
         e = {"zlib": True, "complevel": 1, "shuffle": True}
         if var.dtype.kind == "f":
-            e["dtype"] = dtype if var.ndim >= 2 else "float64"
+            e["dtype"] = dtype if (var.ndim >= 2 and name not in EXACT_VARS) else "float64"
             if "realization" in var.dims and var.ndim >= 2:
                 e["chunksizes"] = tuple(1 if d == "realization" else ds.sizes[d] for d in var.dims)
         enc[name] = e

@@ -1,5 +1,6 @@
-"""Time integration of a batch of realizations: CFL steps landing on output times, SSP-RK2 or Euler,
-the hot-spot model and the exact per-step accumulators.  Arrays in, arrays out, no I/O.
+"""Time integration of a batch of realizations: CFL steps (the last one cut to land on t_end), SSP-RK2 or
+Euler, the hot-spot model, frames interpolated in time at the output times, and the exact per-step
+accumulators.  Arrays in, arrays out, no I/O.  The steps do not depend on the output times.
 
 The batch is advanced in blocks of ``state.LANES`` realizations (SIMD lanes, see scheme.py), each block
 from the first output time to the last with all its work arrays in cache.  Realizations never interact:
@@ -17,9 +18,11 @@ from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD, arrhenius_rate, newton_step,
                       pore_geometry_log, radius_rate_factor, surface_setup)
 from .vmath import log
-from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
-from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
-                    NPRIM, NVAR, TRACKED, VECTOR_LANES, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
+from .scheme import (conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage,
+                     state_divergence)
+from .state import (A_S, BED_FRACTION, F_ALPHA_S, F_E_HS, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT,
+                    LANES, NG, NPRIM, NVAR, TRACKED, VECTOR_LANES, W_A, W_EHS, W_INF, W_NG, W_P, W_RG, W_RS,
+                    W_U)
 
 __all__ = ["TRACKED", "integrate", "integrate_block"]
 
@@ -33,6 +36,14 @@ def hotspot_buffers(nl):
     """Per-lane scratch of hotspot_step: HS_ROWS separate (nl,) arrays (rows HS_*)."""
     return (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+
+
+@njit(**INLINE)
+def reaction_rate(a, rs, rg, T_ps, prm):
+    """Rdot = Y Z exp(-T*/T_ps) (physics.md 6.1), Y = Y_g (prefactor 0) or Y_s, from a cell's primitives."""
+    rho = a * rs + (1.0 - a) * rg
+    Y = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
+    return arrhenius_rate(T_ps, Y, prm.Z, prm.T_act)
 
 
 @njit(**INLINE)
@@ -59,10 +70,26 @@ def accumulate_residence(j, T_ps, dt, mask, T_ig, time_above, run_above, longest
 
 @njit(**KERNEL)
 def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_above, residence, T_ps_max,
-                 E_hs_max, hs, smax, beta_cache, beta_ok, prm):
-    """Pore-surface temperature and exact residence-time accumulators after one full step.
+                 E_hs_max, T_ps_int, rate_int, bed_time, hs, smax, beta_cache, beta_ok, prm):
+    """Pore-surface temperature of the state W and the exact per-step accumulators of the step of length
+    ``dt`` that ended in it.
 
-    T_c on the solid Hugoniot (physics.md 5.3); Rdot from the stage-averaged face divergence (5.2);
+    T_c on the solid Hugoniot (physics.md 5.3); Rdot from ``div``, the face-velocity divergence of the
+    state W itself (scheme.state_divergence; physics.md 5.2), so that T_ps is a function of the state and
+    not of the step that led to it: a step shortened to land on an output time gives the T_ps that any
+    other step to the same state gives.  (With the stage-averaged divergence of the step, T_ps at the end
+    of a step depended on its length: in a captured front the second-stage divergence of U^n + dt L(U^n)
+    moves with dt, which made T_ps at every saved frame, the end of a shortened step, up to tens of K off.)
+    The E_hs source uses each stage's own divergence (scheme.stage); the divergence of W is the one the
+    first stage of the next step heats with, so the flux balance and the energy constraint of 5.5 see the
+    same source at the same instant.
+
+    Accumulators (the rectangle rule with the step's end value, as for time_above), only in cells that
+    hold bed material (inflow_fraction < state.BED_FRACTION at the end of the step; physics.md 6.4):
+    T_ps_int += dt T_ps, rate_int += dt Rdot (the time integral of the rate, dimensionless: the reaction
+    progress a cell would reach without depletion), bed_time += dt; T_ps_max, E_hs_max and the residence
+    accumulators count bed material only (injected material counts as below every threshold).
+    
     T_ps by the bracket-safe Newton of 5.6 (``hotspot.pore_surface_temperature``, run here lane by lane
     with the same arithmetic: a lane stops iterating when its own step is below tolerance).
     time_above += dt where T_ps > T_ig and the longest contiguous interval is tracked per
@@ -106,7 +133,8 @@ def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_ab
             Tps[r] = tc
             e_hs = W[W_EHS][c, r]
             if hot:
-                E_hs_max[r] = e_hs if (mask[r] and e_hs > E_hs_max[r]) else E_hs_max[r]
+                bed = W[W_INF][c, r] < BED_FRACTION
+                E_hs_max[r] = e_hs if (mask[r] and bed and e_hs > E_hs_max[r]) else E_hs_max[r]
                 n_hot += 1 if e_hs > 0.0 else 0
         beta_ok[j] = 1 if n_hot > 0 else 0
         if n_hot > 0:
@@ -161,8 +189,19 @@ def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_ab
         for r in range(nl):
             m = mask[r]
             t = Tps[r]
+            a = W[W_A][c, r]
+            bed = W[W_INF][c, r] < BED_FRACTION
+            mb = m and bed
             T_ps[j, r] = t if m else T_ps[j, r]
-            T_ps_max[j, r] = t if (m and t > T_ps_max[j, r]) else T_ps_max[j, r]
+            T_ps_max[j, r] = t if (mb and t > T_ps_max[j, r]) else T_ps_max[j, r]
+            rate = reaction_rate(a, W[W_RS][c, r], W[W_RG][c, r], t, prm)
+            h = dt[r]
+            T_ps_int[j, r] = T_ps_int[j, r] + h * t if mb else T_ps_int[j, r]
+            rate_int[j, r] = rate_int[j, r] + h * rate if mb else rate_int[j, r]
+            bed_time[j, r] = bed_time[j, r] + h if mb else bed_time[j, r]
+            # injected material is below every threshold: it never adds time above, and ends a run above
+            t = t if bed else 0.0
+            Tps[r] = t
             n_above += 0 if t <= T_low else 1  # NaN counts as above: its cell is never skipped
             n_masked += 0 if m else 1
         # the residence pass changes nothing in a cell where no lane is above the lowest threshold and no
@@ -179,7 +218,8 @@ def record_frame(frames, kf, field_ids, W, T_ps, status, prm, r_out, n):
     realizations r_out..r_out+n-1 of ``frames``.
 
     The reaction rate Rdot = Y Z exp(-T*/T_ps) (physics.md 6.1, Y = Y_g or Y_s) is computed here from the
-    T_ps and primitives of the lane's last step, the same bits as at that step.
+    T_ps and primitives of the lane's last step (``reaction_rate``), the same bits as the accumulator of
+    hotspot_step at that step.  The frames are samples of the state at the output times.
     """
     nx = W[W_A].shape[0] - 2 * NG
     for q in range(field_ids.shape[0]):
@@ -204,12 +244,11 @@ def record_frame(frames, kf, field_ids, W, T_ps, status, prm, r_out, n):
                 elif fid == F_T_PS:
                     v = T_ps[j, r]
                 elif fid == F_RATE:
-                    rg = W[W_RG][c, r]
-                    rho = a * rs + (1.0 - a) * rg
-                    Y = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
-                    v = arrhenius_rate(T_ps[j, r], Y, prm.Z, prm.T_act)
-                else:  # F_E_HS
+                    v = reaction_rate(a, rs, W[W_RG][c, r], T_ps[j, r], prm)
+                elif fid == F_E_HS:
                     v = W[W_EHS][c, r]
+                else:  # F_INFLOW
+                    v = W[W_INF][c, r]
                 frames[q, kf, j, r_out + r] = v
 
 
@@ -233,7 +272,7 @@ def _totals(U, out, dx):
 # of its own to vectorise, so it loses nothing by being inlined.
 @njit(inline="always", **ALLOCATING)
 def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
-                   frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
+                   frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time,
                    steps, skips, totals0, totals1, boundary_flux):
     """Advance the lane block of realizations b0..b0+n-1 (one SIMD lane each) through every output time.
 
@@ -262,7 +301,11 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     beta_ok = np.zeros(nx, dtype=np.int8)
     div_a = np.zeros((nx, nl))
     div_b = np.zeros((nx, nl))
+    div_h = np.zeros((nx, nl))  # face-velocity divergence of the state at the end of a step (hotspot_step)
     T_ps = np.zeros((nx, nl))
+    tint = np.zeros((nx, nl))
+    rint = np.zeros((nx, nl))
+    btime = np.zeros((nx, nl))
     residence = np.zeros(nx, dtype=np.int8)
     run_above = np.zeros((nt, nx, nl))
     ta = np.zeros((nt, nx, nl))
@@ -297,47 +340,78 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             totals0[q, b0 + r] = tot[q, r]
     relax_all(Ua, Wa, smax, mask, st, fc, ft, t, sk, fcode, fcell, prm)
     fill_ghosts(Wa, prm)
-    hotspot_step(Wa, div_a, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, hs, smax, beta_c,
-                 beta_ok, prm)  # dt = 0
+    state_divergence(Wa, div_h, F, S, WL, WR, HW, prm)
+    hotspot_step(Wa, div_h, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint, btime,
+                 hs, smax, beta_c, beta_ok, prm)  # dt = 0
     record_frame(frames, 0, field_ids, Wa, T_ps, st, prm, b0, n)
-    for kf in range(1, times.shape[0]):
-        target = times[kf]
-        while True:
-            any_step = False
-            for r in range(nl):
-                mask[r] = st[r] == 0 and t[r] < target
-                if mask[r]:
-                    any_step = True
-                    if not (smax[r] > 0.0) or ns[r] >= max_steps:
-                        st[r] = FAIL_DT
-                        ft[r] = t[r]
-                        mask[r] = False
-                        continue
-                    dt_cfl = prm.cfl * dx / smax[r]
-                    land[r] = t[r] + dt_cfl >= target
-                    dt[r] = target - t[r] if land[r] else dt_cfl
-            if not any_step:
-                break
-            if second:
-                # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
-                stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
-                      bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
-                stage(Ua, Ub, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
-                      bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
-                Ua, Ub = Ub, Ua
-                hotspot_step(Wa, div_b, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, hs,
-                             smax, beta_c, beta_ok, prm)
-            else:
-                stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
-                      bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
-                Ua, Ub = Ub, Ua
-                hotspot_step(Wa, div_a, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, hs,
-                             smax, beta_c, beta_ok, prm)
-            for r in range(nl):
-                if mask[r]:
-                    t[r] = target if land[r] else t[r] + dt[r]
-                    ns[r] += 1
-        record_frame(frames, kf, field_ids, Wa, T_ps, st, prm, b0, n)
+    # the time steps do not depend on the output times: every step is the CFL step, except the last one,
+    # cut to land on t_end.  A frame at an output time t_k inside a step is the linear interpolation in
+    # time between the step's two states, (1 - theta) f(t_n) + theta f(t_n + dt), theta = (t_k - t_n)/dt,
+    # so adding or moving output times changes no step and no accumulator (only the frames it adds).
+    n_times = times.shape[0]
+    t_end = times[n_times - 1]
+    nf = field_ids.shape[0]
+    f_old = np.full((nf, 1, nx, nl), np.nan)
+    f_new = np.full((nf, 1, nx, nl), np.nan)
+    k_next = np.ones(nl, dtype=np.int64)  # the next output time of each lane
+    t_old = np.zeros(nl)
+    cross = np.zeros(nl, dtype=np.bool_)
+    while True:
+        any_step = False
+        any_cross = False
+        for r in range(nl):
+            mask[r] = st[r] == 0 and t[r] < t_end
+            cross[r] = False
+            if mask[r]:
+                any_step = True
+                if not (smax[r] > 0.0) or ns[r] >= max_steps:
+                    st[r] = FAIL_DT
+                    ft[r] = t[r]
+                    mask[r] = False
+                    continue
+                dt_cfl = prm.cfl * dx / smax[r]
+                land[r] = t[r] + dt_cfl >= t_end
+                dt[r] = t_end - t[r] if land[r] else dt_cfl
+                t_new = t_end if land[r] else t[r] + dt[r]
+                cross[r] = k_next[r] < n_times and times[k_next[r]] <= t_new
+                any_cross = any_cross or cross[r]
+                t_old[r] = t[r]
+        if not any_step:
+            break
+        if any_cross:
+            record_frame(f_old, 0, field_ids, Wa, T_ps, st, prm, 0, nl)
+        if second:
+            # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
+            stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
+                  bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
+            stage(Ua, Ub, Wa, 0.5, dt, mask, t, st, fc, ft, smax, sk, div_a, div_b,
+                  bflux, 0.5, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
+            Ua, Ub = Ub, Ua
+        else:
+            stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
+                  bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
+            Ua, Ub = Ub, Ua
+        # T_ps of the new state from that state's own compaction rate (hotspot_step)
+        state_divergence(Wa, div_h, F, S, WL, WR, HW, prm)
+        hotspot_step(Wa, div_h, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint,
+                     btime, hs, smax, beta_c, beta_ok, prm)
+        for r in range(nl):
+            if mask[r]:
+                t[r] = t_end if land[r] else t[r] + dt[r]
+                ns[r] += 1
+        if any_cross:
+            record_frame(f_new, 0, field_ids, Wa, T_ps, st, prm, 0, nl)
+            for r in range(n):
+                if not (cross[r] and st[r] == 0):
+                    continue
+                while k_next[r] < n_times and times[k_next[r]] <= t[r]:
+                    kf = k_next[r]
+                    th = (times[kf] - t_old[r]) / dt[r]
+                    th = 1.0 if times[kf] >= t[r] else th  # the frame at the step's end: its own values
+                    for q in range(nf):
+                        for j in range(nx):
+                            frames[q, kf, j, b0 + r] = (1.0 - th) * f_old[q, 0, j, r] + th * f_new[q, 0, j, r]
+                    k_next[r] = kf + 1
     _totals(Ua, tot, dx)
     for r in range(n):
         R = b0 + r
@@ -353,6 +427,9 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             boundary_flux[q, 1, R] = bflux[q, 1, r]
         for j in range(nx):
             T_ps_max[j, R] = tmax[j, r]
+            T_ps_int[j, R] = tint[j, r]
+            rate_int[j, R] = rint[j, r]
+            bed_time[j, R] = btime[j, r]
             for k in range(nt):
                 time_above[k, j, R] = ta[k, j, r]
                 longest_above[k, j, R] = la[k, j, r]
@@ -365,12 +442,14 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
 
 @njit(**ALLOCATING)
 def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
-                    frames, time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time,
+                    frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time,
                     steps, skips, totals0, totals1, boundary_flux):
     """Advance realizations r0..r1-1 of ``U_all`` (NVAR, nx + 2 NG, R) from times[0] to times[-1].
 
-    Each realization takes its own CFL step dt = cfl dx / max(|u| + c_f) (physics.md 4.4), cut so that
-    it lands exactly on every output time, and is stopped (status != 0, cell and time recorded) the
+    Each realization takes its own CFL step dt = cfl dx / max(|u| + c_f) (physics.md 4.4), the last one
+    cut to land exactly on times[-1]; a frame at an output time inside a step is the linear interpolation
+    in time between the two states of that step (_advance_block), so the output times change no step, no
+    accumulator and no bit of the solution.  A realization is stopped (status != 0, cell and time recorded) the
     moment its state leaves the admissible set.  Outputs are written into the slices r0..r1-1 of the
     output arrays; frames of a failed realization keep their initial fill (NaN) from the failure on.
 
@@ -379,17 +458,17 @@ def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
     """
     for b0 in range(r0, r1, LANES):
         _advance_block(U_all, b0, min(LANES, r1 - b0), times, prm, field_ids, T_ig, max_steps, frames,
-                       time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time, steps, skips,
+                       time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time, steps, skips,
                        totals0, totals1, boundary_flux)
 
 
 @njit(cache=True, parallel=True)
 def _integrate_parallel(U, starts, times, prm, field_ids, T_ig, max_steps, frames, time_above,
-                        longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time, steps, skips,
+                        longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time, steps, skips,
                         totals0, totals1, boundary_flux):
     for b in prange(starts.shape[0] - 1):
         integrate_block(U, starts[b], starts[b + 1], times, prm, field_ids, T_ig, max_steps, frames,
-                        time_above, longest_above, T_ps_max, E_hs_max, status, fail_cell, fail_time, steps,
+                        time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time, steps,
                         skips, totals0, totals1, boundary_flux)
 
 
@@ -431,6 +510,9 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         longest_above=np.zeros((T_ig.shape[0], nx, nr)),
         T_ps_max=np.zeros((nx, nr)),
         E_hs_max=np.zeros(nr),
+        T_ps_int=np.zeros((nx, nr)),
+        rate_int=np.zeros((nx, nr)),
+        bed_time=np.zeros((nx, nr)),
         status=np.zeros(nr, dtype=np.int32),
         fail_cell=np.full(nr, -1, dtype=np.int64),
         fail_time=np.full(nr, np.nan),
@@ -441,7 +523,7 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         boundary_flux=np.zeros((len(TRACKED), 2, nr)),
     )
     args = (times, prm, field_ids, T_ig, max_steps, out["frames"], out["time_above"], out["longest_above"],
-            out["T_ps_max"], out["E_hs_max"], out["status"], out["fail_cell"], out["fail_time"], out["steps"],
+            out["T_ps_max"], out["E_hs_max"], out["T_ps_int"], out["rate_int"], out["bed_time"], out["status"], out["fail_cell"], out["fail_time"], out["steps"],
             out["energy_reset_skips"], out["totals0"], out["totals1"], out["boundary_flux"])
     import numba
 
@@ -499,8 +581,10 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
     conserved_buffers(nxg, nl)
     primitive_buffers(nxg, nl)
     hotspot_step(W, f(nx, nl), f(nl), mask, f(nx, nl), f(n_thresholds), f(n_thresholds, nx, nl),
-                 f(n_thresholds, nx, nl), f(n_thresholds, nx, nl), beta_ok.copy(), f(nx, nl), f(nl),
-                 hotspot_buffers(nl), f(nl), f(nx, nl), beta_ok, prm)
+                 f(n_thresholds, nx, nl), f(n_thresholds, nx, nl), beta_ok.copy(), f(nx, nl), f(nl), f(nx, nl),
+                 f(nx, nl), f(nx, nl), hotspot_buffers(nl), f(nl), f(nx, nl), beta_ok, prm)
+    F, S, WL, WR, HW = face_buffers(nx, nl)
+    state_divergence(W, f(nx, nl), F, S, WL, WR, HW, prm)
     relax_all(U, W, f(nl), mask, status, ints[0], f(nl), f(nl), ints[1], ints[2], ints[3], prm)
     fill_ghosts(W, prm)
     record_frame(f(n_fields, 1, nx, nl), 0, np.zeros(n_fields, dtype=np.int64), W, f(nx, nl), status, prm, 0,

@@ -35,8 +35,8 @@ from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
 from .relaxation import relaxed_pressure_e
 from .riemann import hllc_contact, hllc_outer_waves, hllc_star_flux, hllc_upwind
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
-                    FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P,
-                    W_RG, W_RS, W_U)
+                    FAIL_NAN, FAIL_PRESSURE, INF, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A, W_EHS, W_INF,
+                    W_NG, W_P, W_RG, W_RS, W_U)
 from .vmath import log, pick
 
 # rows of the face-flux buffers (NFLUX arrays of (faces, lanes)): the NVAR fluxes (row A_S holds
@@ -160,6 +160,7 @@ def _store_relaxed(U, W, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rh
     W[W_P][c, r] = p if ok else W[W_P][c, r]
     W[W_NG][c, r] = U[NGP][c, r] * inv_rho if ok else W[W_NG][c, r]
     W[W_EHS][c, r] = U[EHS][c, r] * inv_ars if ok else W[W_EHS][c, r]
+    W[W_INF][c, r] = U[INF][c, r] * inv_rho if ok else W[W_INF][c, r]
     s = abs(u) + cf
     smax[r] = s if (ok and s > smax[r]) else smax[r]
 
@@ -213,6 +214,13 @@ def _fill_side(W, inner0, inner1, ghost0, ghost1, bc, v):
     _copy_ghosts(W[W_P], inner0, inner1, ghost0, ghost1, tr)
     _copy_ghosts(W[W_NG], inner0, inner1, ghost0, ghost1, tr)
     _copy_ghosts(W[W_EHS], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_INF], inner0, inner1, ghost0, ghost1, tr)
+    if bc == BC_PISTON:
+        # the material entering through the piston face is marked: inflow_fraction = 1 (state.py)
+        wf = W[W_INF]
+        for r in range(wf.shape[1]):
+            wf[ghost0, r] = 1.0
+            wf[ghost1, r] = 1.0
     if bc == BC_WALL or bc == BC_PISTON:
         # mirror ghosts, u_ghost = 2 v - u: HLLC then gives S_M = v on the boundary face (physics.md 4.5)
         vv = v if bc == BC_PISTON else 0.0
@@ -281,6 +289,7 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
     prev = 1 - cur
     w_a, w_rs, w_rg, w_u, w_p, w_ng, w_eh = W[W_A], W[W_RS], W[W_RG], W[W_U], W[W_P], W[W_NG], W[W_EHS]
     s_a, s_rs, s_rg, s_u, s_p, s_ng, s_eh = S[W_A], S[W_RS], S[W_RG], S[W_U], S[W_P], S[W_NG], S[W_EHS]
+    w_f, s_f = W[W_INF], S[W_INF]
     sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
     nl = w_a.shape[1]
     for r in range(nl):
@@ -298,6 +307,8 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
                                                               s_ng[prev, r], second, vanleer)
         WL[W_EHS][r], WR[W_EHS][r], s_eh[cur, r] = _reconstruct(w_eh[c - 1, r], w_eh[c, r], w_eh[c + 1, r],
                                                                 s_eh[prev, r], second, vanleer)
+        WL[W_INF][r], WR[W_INF][r], s_f[cur, r] = _reconstruct(w_f[c - 1, r], w_f[c, r], w_f[c + 1, r],
+                                                               s_f[prev, r], second, vanleer)
         WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r] = aL, rsL, rgL, uL, pL
         WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r] = aR, rsR, rgR, uR, pR
         rl[r], rr[r], sl[r], sr[r] = hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2,
@@ -361,6 +372,7 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
         HW[HW_K + W_P][r] = pL if lf else pR
         HW[HW_K + W_NG][r] = pick(lf, WL[W_NG][r], WR[W_NG][r])
         HW[HW_K + W_EHS][r] = pick(lf, WL[W_EHS][r], WR[W_EHS][r])
+        HW[HW_K + W_INF][r] = pick(lf, WL[W_INF][r], WR[W_INF][r])
     for r in range(nl):
         lg[r] = log(ratio[r])
     for r in range(nl):
@@ -377,6 +389,8 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
         F[AREG][cur, r] = f6
         F[NGP][cur, r] = f7
         F[EHS][cur, r] = f8
+        # the tracer rides on the mass flux of the upwind side, like N_g (riemann.hllc_star_flux)
+        F[INF][cur, r] = (f1 + f2) * HW[HW_K + W_INF][r]
         F[F_USTAR][cur, r] = us
 
 
@@ -484,6 +498,47 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     fill_ghosts(W, prm)
 
 
+@njit(**KERNEL)
+def state_divergence(W, div, F, S, WL, WR, HW, prm):
+    """Face-velocity divergence (u*_{i+1/2} - u*_{i-1/2})/dx of the state whose primitives are ``W``
+    (ghosts filled), into ``div`` (x, lanes): the compaction rate of that state (physics.md 5.2).
+
+    The face velocities are those of the first stage of a step that starts from W (the same face states,
+    outer waves and contact, hence the same bits: S_M in the star region, the upwind u outside it), so
+    the pore-surface temperature that uses them is a function of the state alone, not of the length of
+    the step that produced it (integrate.hotspot_step).  F, S, WL, WR, HW are the scratch of ``stage``;
+    only the face-velocity row F[F_USTAR] is written.
+    """
+    g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
+    nx = W[W_A].shape[0] - 2 * NG
+    nl = W[W_A].shape[1]
+    inv_dx = 1.0 / prm.dx
+    us = F[F_USTAR]
+    sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
+    if prm.order == 2:
+        _face_states(W, NG - 1, WL, WR, S, 1, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
+    for f in range(nx + 1):
+        cur = f % 2
+        _face_states(W, f + NG, WL, WR, S, cur, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
+        fixed = False
+        s_fixed = 0.0
+        if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
+            fixed = True
+            s_fixed = prm.v_left if prm.bc_left == BC_PISTON else 0.0
+        elif f == nx and prm.bc_right != BC_TRANSMISSIVE:
+            fixed = True
+            s_fixed = prm.v_right if prm.bc_right == BC_PISTON else 0.0
+        for r in range(nl):
+            uL, uR = WL[W_U][r], WR[W_U][r]
+            lf, sm, iv = hllc_contact(rl[r], uL, WL[W_P][r], rr[r], uR, WR[W_P][r], sl[r], sr[r], fixed, s_fixed)
+            _, star, _ = hllc_upwind(lf, uL, uR, sl[r], sr[r], iv)
+            # riemann.hllc_star_flux: u_face = S_M in the star region, the upwind velocity outside it
+            us[f, r] = sm if star else (uL if lf else uR)
+    for j in range(nx):
+        for r in range(nl):
+            div[j, r] = (us[j + 1, r] - us[j, r]) * inv_dx
+
+
 @njit(**INLINE)
 def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_row, g1, pi1, g2, pi2):
     """The semi-discrete right-hand side of cell c (physics.md 4.2) from its face fluxes F[.][fl], F[.][fr]
@@ -511,6 +566,7 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_
         L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
         L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
         L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
+        L_inf = -(F[INF][fr, r] - F[INF][fl, r]) * inv_dx
         m = mask[r]
         n_a = _rk_store(Un[A_S], Us[A_S], c, r, L_a, dtr, w0, w1, first, m)
         _rk_store(Un[ARS], Us[ARS], c, r, L_ars, dtr, w0, w1, first, m)
@@ -521,6 +577,7 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_
         n_areg = _rk_store(Un[AREG], Us[AREG], c, r, L_areg, dtr, w0, w1, first, m)
         _rk_store(Un[NGP], Us[NGP], c, r, L_ng, dtr, w0, w1, first, m)
         _rk_store(Un[EHS], Us[EHS], c, r, L_ehs, dtr, w0, w1, first, m)
+        _rk_store(Un[INF], Us[INF], c, r, L_inf, dtr, w0, w1, first, m)
         pr_row[r] = relax_pressure(n_a, n_ares, n_areg, g1, pi1, g2, pi2)
 
 
@@ -580,14 +637,14 @@ def conserved_buffers(nxg, nl):
     """A conserved state of one lane block: NVAR separate (x, lane) arrays in ``state.py`` order."""
     return (np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
             np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
-            np.zeros((nxg, nl)))
+            np.zeros((nxg, nl)), np.zeros((nxg, nl)))
 
 
 @njit(**ALLOCATING)
 def primitive_buffers(nxg, nl):
     """Primitives of one lane block: NPRIM separate (x, lane) arrays in ``state.py`` order."""
     return (np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
-            np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)))
+            np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)))
 
 
 @njit(**ALLOCATING)
@@ -596,11 +653,14 @@ def face_buffers(nx, nl):
     the HLLC fan (NHW x (nl,))."""
     nf = nx + 1
     F = (np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)),
-         np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)))
+         np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)),
+         np.zeros((nf, nl)))
     S = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
-         np.zeros((2, nl)), np.zeros((2, nl)))
-    WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
-    WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+         np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)))
+    WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+          np.zeros(nl))
+    WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+          np.zeros(nl))
     HW = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
           np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
           np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))

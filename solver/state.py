@@ -18,10 +18,16 @@ ARES      alpha_s rho_s e_s, solid internal energy (non-conservative) J m-3
 AREG      alpha_g rho_g e_g, gas internal energy (non-conservative)   J m-3
 NGP       N_g, pores per unit volume (conserved density)             m-3
 EHS       alpha_s rho_s E_hs, hot-spot heat (solid-mass weighted)    J m-3
+INF       rho f, f = inflow_fraction (mixture-mass weighted tracer)   kg m-3
 ========  =========================================================  =========
 
+``inflow_fraction`` f is a passive tracer of the material that entered through the piston face x = 0
+(physics.md 4.5: the piston is an inflow through a fixed face): f = 1 in the piston's ghost cells, f = 0
+in the initial bed, advected with the mixture mass like n_g.  A cell holds bed material where
+f < BED_FRACTION (the rule every statistic uses, physics.md 6.4).
+
 Primitive state ``W`` (what MUSCL reconstructs, physics.md 4.4): alpha_s, rho_s, rho_g, u, p and the
-specific scalars n_g = N_g/rho (pores per kg) and E_hs (J per kg of solid).
+specific scalars n_g = N_g/rho (pores per kg), E_hs (J per kg of solid) and the inflow fraction f.
 """
 
 NG = 2  # ghost cells per side (MUSCL needs two)
@@ -45,7 +51,8 @@ ARES = 5
 AREG = 6
 NGP = 7
 EHS = 8
-NVAR = 9
+INF = 9
+NVAR = 10
 
 # conservative components whose totals and boundary fluxes are tracked (physics.md 9.8)
 TRACKED = (ARS, ARG, MOM, ENE)
@@ -58,7 +65,11 @@ W_U = 3
 W_P = 4
 W_NG = 5
 W_EHS = 6
-NPRIM = 7
+W_INF = 7
+NPRIM = 8
+
+# a cell holds bed material (not material injected through the piston face) where inflow_fraction < this
+BED_FRACTION = 0.5
 
 # realization status codes (0 = ok); the reason strings are in STATUS_REASONS
 OK = 0
@@ -84,7 +95,8 @@ F_T_S = 4
 F_T_PS = 5
 F_RATE = 6
 F_E_HS = 7
-FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs")
+F_INFLOW = 8
+FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction")
 
 # boundary codes
 BC_PISTON = 0

@@ -78,7 +78,8 @@ def test_residence_skip_changes_nothing():
                 residence[:] = 1
             n_skipped += int(np.sum((residence == 0) & ~hot.any(axis=1)))
             hotspot_step(W, np.zeros((nx, nl)), dt, mask, T_ps, T_ig, acc[0], acc[1], acc[2], residence, T_max,
-                         np.zeros(nl), hotspot_buffers(nl), np.full(nl, 3000.0), np.zeros((nx, nl)),
+                         np.zeros(nl), np.zeros((nx, nl)), np.zeros((nx, nl)), np.zeros((nx, nl)),
+                         hotspot_buffers(nl), np.full(nl, 3000.0), np.zeros((nx, nl)),
                          np.zeros(nx, dtype=np.int8), prm)
         runs.append((acc, T_ps, T_max, n_skipped))
     (acc_a, T_a, M_a, skipped), (acc_b, T_b, M_b, _) = runs

@@ -13,7 +13,8 @@ from solver import state as S
 from solver.integrate import integrate
 
 ROOT = Path(__file__).resolve().parents[1]
-OUTPUTS = ("frames", "time_above", "longest_above", "T_ps_max", "E_hs_max", "status", "fail_cell", "fail_time",
+OUTPUTS = ("frames", "time_above", "longest_above", "T_ps_max", "E_hs_max", "T_ps_int", "rate_int", "bed_time",
+           "status", "fail_cell", "fail_time",
            "steps", "energy_reset_skips", "totals0", "totals1", "boundary_flux", "U")
 
 
