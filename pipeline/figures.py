@@ -41,7 +41,8 @@ from . import stats  # noqa: E402
 __all__ = ["make_figures", "FIGURES"]
 
 #: Cells beside the piston left out of the space-time plots (as in the authors' Fig. 5 and the products).
-DROP_CELLS = 2
+BED_FRACTION = 0.5  # solver/state.py: bed material where inflow_fraction < 0.5
+UNRELIABLE = "red ring: 95 % interval not reliable\n(Hill tail index < 2, <name>_interval_reliable = 0)"
 #: The paper's Fig. 5 coefficient of variation.
 FIG5_CV = 0.0375
 #: Preferred residence-time threshold (the authors' get_2pntcorr.m).
@@ -254,6 +255,32 @@ def _offsets(cv, n_series):
     return (np.arange(n_series) - 0.5 * (n_series - 1)) * step
 
 
+def _first_bed(p: xr.Dataset, k):
+    """First cell holding bed material in frame k of the ensemble mean (0 without the tracer)."""
+    if "mean_inflow_fraction" not in p:
+        return 0
+    f = p["mean_inflow_fraction"].transpose("x", "t").values[:, k]
+    bed = np.where(f < BED_FRACTION)[0]
+    return int(bed[0]) if bed.size else f.size
+
+
+def _mark_unreliable(ax, st, name, x, y, floor=None, j=None):
+    """Red rings on the estimates of ``name`` whose interval the product flags as not reliable; returns
+    whether any was drawn."""
+    flag = st.across(f"{name}_interval_reliable")
+    if flag is None:
+        return False
+    f = flag.transpose("sigma", ...).values
+    f = f[:, j] if (j is not None and f.ndim == 2) else f.reshape(f.shape[0], -1)[:, 0]
+    y = np.asarray(y, float)
+    if floor is not None:
+        y = np.where(np.isfinite(y) & (y > floor), y, floor)
+    bad = (f == 0) & np.isfinite(y)
+    if np.any(bad):
+        ax.plot(np.asarray(x)[bad], y[bad], ls="none", marker="o", ms=13, mfc="none", mec="red", mew=1.5)
+    return bool(np.any(bad))
+
+
 def _front_fit(p: xr.Dataset, init_mean):
     """Front positions x_f(t) of <alpha_s> (midpoint crossing, sub-cell interpolated) and a line fit.
 
@@ -266,24 +293,25 @@ def _front_fit(p: xr.Dataset, init_mean):
     x = p["x"].values.astype(float)
     t = p["t"].values.astype(float)
     nx = x.size
-    if nx < DROP_CELLS + 3:
+    if nx < 3:
         return None
     a_init = init_mean if init_mean is not None else float(np.nanmean(a[:, 0]))
     a_comp = _val(p, "alpha_s_compacted")
     if not np.isfinite(a_comp):
-        a_comp = float(np.nanmax(a[DROP_CELLS:, -1]))
+        a_comp = float(np.nanmax(a[_first_bed(p, t.size - 1):, -1]))
     if not np.isfinite(a_comp) or a_comp <= a_init:
         return None
     level = 0.5 * (a_init + a_comp)
     tf, xf = [], []
     for k in range(t.size):
         col = a[:, k]
-        if not np.isfinite(col[DROP_CELLS]) or col[DROP_CELLS] <= level:
+        start = _first_bed(p, k)  # the front is searched in the bed material
+        if start >= nx or not np.isfinite(col[start]) or col[start] <= level:
             continue
-        below = np.where(col[DROP_CELLS:] < level)[0]
+        below = np.where(col[start:] < level)[0]
         if below.size == 0:
             continue
-        i = DROP_CELLS + int(below[0])
+        i = start + int(below[0])
         if i >= nx - 1:
             continue
         frac = (col[i - 1] - level) / (col[i - 1] - col[i])
@@ -330,6 +358,13 @@ def fig3_profiles(st: Study, path: Path) -> str:
         lab = f"{st.sig_label(i)}, t = {t_last * UM:.3g} µs"
         ax_a.plot(x, a, color=st.colors[i], lw=1.2, label=lab)
         ax_T.plot(x, T, color=st.colors[i], lw=1.2, label=lab)
+        if "example_inflow_fraction" in p:
+            inj = p["example_inflow_fraction"].transpose("x", "t").values[:, -1] >= BED_FRACTION
+            if inj.any():
+                edge = (np.where(inj)[0].max() + 1) * float(p["x"].values[1] - p["x"].values[0]) * MM
+                for ax in (ax_a, ax_T):
+                    ax.axvspan(0.0, edge, color="0.85", zorder=0,
+                               label="injected through the piston face (not bed)" if i == picks[0] else None)
         drawn = drawn or _finite(a)
     when = f"t = {t_last * UM:.3g} µs" if t_last is not None else "last time"
     ax_a.set(xlabel="x [mm]", ylabel="α_s [-]", title=f"solid volume fraction α_s(x), {when}")
@@ -356,8 +391,11 @@ def fig4_means(st: Study, path: Path) -> str:
         hi = hi.values if hi is not None else None
         floor = _log_floor([r.values, lo, hi])
         _, low = _errorbar_log(ax_r, st.cv, r.values, lo, hi, floor, "C0", "o", "-")
+        bad = _mark_unreliable(ax_r, st, "mean_rate_spacetime", st.cv, r.values, floor)
         ax_r.set_yscale("log")
-        handles = [Line2D([], [], color="C0", marker="o", label="<Rdot>_s, bootstrap 95 % CI")]
+        handles = [Line2D([], [], color="C0", marker="o", label="<Rdot>_s (exact per-step integral), bootstrap 95 % CI")]
+        if bad:
+            handles.append(Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec="red", label=UNRELIABLE))
         if low:
             handles.append(Line2D([], [], color="C0", marker="o", mfc="white", ls="none",
                                   label=f"zero, drawn at floor {floor:.0e}"))
@@ -366,7 +404,7 @@ def fig4_means(st: Study, path: Path) -> str:
         _note(ax_r, "no samples: mean_rate_spacetime missing or NaN")
     _single_sigma_xlim(ax_r, st)
     ax_r.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="space-time mean <Rdot>_s [s⁻¹]",
-             title=f"<Rdot>_s over (x, t) (first {DROP_CELLS} cells dropped)")
+             title="<Rdot>_s over (x, t) of the bed material")
     ax_r.grid(alpha=0.3, which="both")
 
     # (b) <T_ps>_s(x) at the middle output time, sigma indices 0, 2, 4 (or those available)
@@ -402,6 +440,8 @@ def fig4_means(st: Study, path: Path) -> str:
             yerr = [np.clip(y - lo.values, 0, None), np.clip(hi.values - y, 0, None)]
             yerr = [np.nan_to_num(e) for e in yerr]
         ax_Ts.errorbar(st.cv, y, yerr=yerr, color="C3", marker="s", capsize=3, label="<T_ps>_s, bootstrap 95 % CI")
+        if _mark_unreliable(ax_Ts, st, "mean_T_ps_spacetime", st.cv, y):
+            ax_Ts.plot([], [], ls="none", marker="o", ms=10, mfc="none", mec="red", label=UNRELIABLE)
         ax_Ts.legend(fontsize=8)
     else:
         _note(ax_Ts, "no samples: mean_T_ps_spacetime missing or NaN")
@@ -418,7 +458,7 @@ def fig5_fields(st: Study, path: Path) -> str:
     i = int(np.nanargmin(np.abs(st.cv - FIG5_CV))) if np.any(np.isfinite(st.cv)) else 0
     p = st.products[i]
     fig, (ax_r, ax_T) = _figure(2, width=6.0, height=4.8)
-    x = p["x"].values[DROP_CELLS:] * MM
+    x = p["x"].values * MM
     t = p["t"].values * UM
     init_mean = st.cfg.porosity.mean if getattr(st.cfg, "porosity", None) is not None else None
     fit = _front_fit(p, init_mean)
@@ -428,7 +468,7 @@ def fig5_fields(st: Study, path: Path) -> str:
         if name not in p or x.size == 0:
             _note(ax, f"not drawn: {name} is not in the product")
             continue
-        z = p[name].transpose("x", "t").values[DROP_CELLS:, :].astype(float).T  # (t, x)
+        z = p[name].transpose("x", "t").values.astype(float).T  # (t, x); NaN where no bed material
         if name == "mean_rate":
             pos = z[np.isfinite(z) & (z > 0)]
             if pos.size == 0:
@@ -443,6 +483,10 @@ def fig5_fields(st: Study, path: Path) -> str:
             mesh = ax.pcolormesh(x, t, z, shading="nearest", cmap="viridis")
             label = what
         fig.colorbar(mesh, ax=ax, label=label)
+        if "mean_inflow_fraction" in p:
+            ax.contourf(x, t, p["mean_inflow_fraction"].transpose("x", "t").values.T, levels=[BED_FRACTION, 2.0],
+                        colors=["0.75"], zorder=2)
+            ax.plot([], [], color="0.75", lw=6, label="injected material (mean inflow_fraction >= 0.5), masked")
         if fit is not None:
             _, _, v, x0 = fit
             tl = np.linspace(t.min(), t.max(), 50) / UM
@@ -458,10 +502,10 @@ def fig5_fields(st: Study, path: Path) -> str:
         for ax in (ax_r, ax_T):
             ax.text(0.98, 0.02, "no front fit (no <α_s> front found)", transform=ax.transAxes, ha="right",
                     fontsize=7, color="white")
-    _finish(fig, st, f"Fig. 5: ensemble-mean fields, first {DROP_CELLS} cells dropped", path)
+    _finish(fig, st, "Fig. 5: ensemble-mean fields of the bed material (frames)", path)
     v_txt = f"; fitted front speed {fit[2]:.0f} m/s overlaid" if fit is not None else "; no front fit"
     return (f"Fig. 5: <Rdot>_s(x, t) (log colour) and <T_ps>_s(x, t) for sigma = {st.sigma[i]:g} "
-            f"(CV_s = {st.cv[i]:.4g}, closest to {FIG5_CV}), first {DROP_CELLS} cells dropped{v_txt}")
+            f"(CV_s = {st.cv[i]:.4g}, closest to {FIG5_CV}), injected material masked (grey){v_txt}")
 
 
 def fig6_probe(st: Study, path: Path) -> str:
@@ -538,6 +582,7 @@ def fig6_probe(st: Study, path: Path) -> str:
     n_T = st.T_ig.size
     offs = _offsets(st.cv, len(data) * max(n_T, 1))
     any_low = False
+    any_bad = False
     drawn = False
     q = 0
     for name, marker, ls, _ in est:
@@ -547,6 +592,8 @@ def fig6_probe(st: Study, path: Path) -> str:
         for j in range(min(n_T, y.shape[1])):
             ok, low = _errorbar_log(ax_p, st.cv + offs[q], y[:, j], None if lo is None else lo[:, j],
                                     None if hi is None else hi[:, j], floor, st.t_colors[j], marker, ls)
+            if name == "pooled_exceedance":
+                any_bad = _mark_unreliable(ax_p, st, name, st.cv + offs[q], y[:, j], floor, j) or any_bad
             q += 1
             any_low = any_low or low
             drawn = drawn or ok
@@ -558,6 +605,8 @@ def fig6_probe(st: Study, path: Path) -> str:
     if any_low:
         handles.append(Line2D([], [], color="0.3", marker="o", mfc="white", ls="none",
                               label=f"hollow: estimate 0 (or below {floor:.0e}),\ndrawn at that floor"))
+    if any_bad:
+        handles.append(Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec="red", label=UNRELIABLE))
     ax_p.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9,
                 title="symbols offset in CV_s\nfor legibility", title_fontsize=7)
     if not drawn:
@@ -603,6 +652,8 @@ def fig7_residence(st: Study, path: Path) -> str:
         frac, lo, hi = (at_j(p, f"fraction_any_above{s}") for s in ("", "_lo", "_hi"))
         n_pos = at_j(p, "time_above_n")
         label = f"σ = {st.sigma[i]:g}: {frac:.3g} [{lo:.3g}, {hi:.3g}]"
+        if at_j(p, "fraction_any_above_interval_reliable") == 0:
+            label += " (interval not reliable: tail index < 2)"
         if np.isfinite(n_pos):
             label += f", n = {int(n_pos)}"
         if not got:

@@ -12,8 +12,17 @@ scheduler because HDF5 is not thread-safe.  Estimators are those of physics.md 6
   (each realization's peak T_ps within +-2 cells of its own front at t_h);
 - pooled space-time exceedance (time-weighted: sum of dt with T_ps > T_ig over every step, from the exact
   accumulators), residence time (total and longest contiguous time above) as reflected KDEs, and the
-  share of (cell, realization) pairs with any time above; the first two cells beside the piston are
-  dropped, as in the authors' Fig. 5;
+  share of (cell, realization) pairs with any time above;
+- space-time means of T_ps and of the rate from the exact per-step integrals (solver accumulators
+  T_ps_time_integral, rate_time_integral, bed_time), not from the saved frames;
+- bed material only: every statistic counts only cells that hold bed material, inflow_fraction < 0.5
+  (solver/state.py BED_FRACTION; the material injected through the piston face is not bed).  Per step in
+  the solver's accumulators, per saved frame in the frame statistics (maps, probes, front);
+- every ensemble mean over realizations carries its percentile-bootstrap interval, the share of the
+  largest realization (``_max_share``), a Hill tail index (``_tail_index``, top 10 %) and
+  ``_interval_reliable`` (0 where the tail index is below stats.TAIL_INDEX_RELIABLE = 2 or cannot be
+  estimated: there the bootstrap's measured coverage is far below 95 %), and the median, 90 % and 99 %
+  quantiles of the per-realization values (``_quantile``);
 - failures: failed realizations are excluded and counted; above monte_carlo.max_failed_fraction the
   reduction fails (exit code 3).
 """
@@ -25,15 +34,19 @@ import dask
 import numpy as np
 import xarray as xr
 
+from solver.state import BED_FRACTION
+
 from . import stats
 from .simulate import _attrs, energy_budget, write_netcdf
 
-DROP_CELLS = 2  # cells beside the piston left out of pooled statistics (the piston start-up layer)
+BED = "inflow_fraction < 0.5 (bed material; material injected through the piston face excluded)"
+FRAME_NOTE = ("sampled at the saved frames (time.output_interval; linear interpolation in time between the two "
+              "time steps around each output time), not a time average")
 PROBE_OFFSETS = np.arange(-2, 3)
 QUANTILES = np.array([0.5, 0.9, 0.99])
-REQUIRED_FIELDS = ("alpha_s", "T_ps", "rate")
+REQUIRED_FIELDS = ("alpha_s", "T_ps", "rate", "inflow_fraction")
 REQUIRED_VARS = ("status", "time_above", "longest_above", "T_ps_max", "E_hs_max", "alpha_s_initial", "rejections",
-                 "sigma")
+                 "sigma", "T_ps_time_integral", "rate_time_integral", "bed_time")
 EXIT_NUMERICAL = 3
 
 
@@ -53,8 +66,16 @@ def open_chunks(files) -> xr.Dataset:
     return ds.sortby("realization")
 
 
-def front_cell(alpha, level, start=DROP_CELLS):
-    """Index of the first cell (from the piston) whose alpha_s falls below ``level``: the compaction front.
+def first_bed_cell(inflow):
+    """Index of the first cell (from the piston) that holds bed material (inflow_fraction < 0.5); the
+    injected material fills the cells before it.  len(inflow) if there is none."""
+    bed = np.where(np.asarray(inflow) < BED_FRACTION)[0]
+    return int(bed[0]) if bed.size else len(inflow)
+
+
+def front_cell(alpha, level, start=0):
+    """Index of the first cell from ``start`` (the first bed cell) whose alpha_s falls below ``level``:
+    the compaction front.
 
     Scanning from the compacted side is robust to random cells ahead of the front that exceed the level.
     Returns -1 when the profile never falls below the level.
@@ -63,7 +84,7 @@ def front_cell(alpha, level, start=DROP_CELLS):
     return int(below[0] + start) if below.size else -1
 
 
-def front_position(alpha, x, level, start=DROP_CELLS):
+def front_position(alpha, x, level, start=0):
     """Interpolated position where alpha_s first falls below ``level`` (from the piston); NaN if it never does."""
     i = front_cell(alpha, level, start)
     if i <= 0:
@@ -72,14 +93,18 @@ def front_position(alpha, x, level, start=DROP_CELLS):
     return x[i - 1] + f * (x[i] - x[i - 1])
 
 
-def front_levels(mean_alpha_th, alpha_init):
-    """Compacted alpha_s (the maximum of the ensemble mean at t_h) and the front level halfway to it."""
-    compacted = float(np.nanmax(mean_alpha_th[DROP_CELLS:]))
+def front_levels(mean_alpha_th, alpha_init, start=0):
+    """Compacted alpha_s (the maximum of the ensemble mean at t_h over the bed, from ``start``) and the
+    front level halfway to it."""
+    compacted = float(np.nanmax(mean_alpha_th[start:]))
     return compacted, 0.5 * (alpha_init + compacted)
 
 
-def _kde_block(samples, prefix, grid_dim, T_ig):
-    """Exceedance (empirical + Wilson, and from the KDE) and KDE PDF/CDF of one probe's samples."""
+def _kde_block(samples, prefix, T_ig):
+    """Exceedance (empirical + Wilson, and from the KDE) and KDE PDF/CDF of one probe's samples (NaN: the
+    realization holds no bed material there, or has no front), the KDE points as the coordinate
+    ``<prefix>_T_grid`` of the PDF and CDF."""
+    grid_dim = f"{prefix}_T_grid"
     x = np.asarray(samples, float)
     x = x[np.isfinite(x)]
     n = x.size
@@ -94,9 +119,9 @@ def _kde_block(samples, prefix, grid_dim, T_ig):
     else:
         cdf_T = np.full(len(T_ig), np.nan)
     return {
-        f"{prefix}_exceedance": (("T_ig",), k / n if n else np.full(len(T_ig), np.nan), {"units": "1", "long_name": f"{label}: fraction of realizations with T_ps > T_ig"}),
-        f"{prefix}_exceedance_lo": (("T_ig",), lo, {"units": "1", "long_name": "Wilson 95 % interval, lower"}),
-        f"{prefix}_exceedance_hi": (("T_ig",), hi, {"units": "1", "long_name": "Wilson 95 % interval, upper"}),
+        f"{prefix}_exceedance": (("T_ig",), k / n if n else np.full(len(T_ig), np.nan), {"units": "1", "long_name": f"{label}: fraction of realizations with T_ps > T_ig", "ancillary_variables": f"{prefix}_exceedance_lo {prefix}_exceedance_hi", "comment": "bed material only; " + FRAME_NOTE}),
+        f"{prefix}_exceedance_lo": (("T_ig",), lo, {"units": "1", "long_name": f"{label}: Wilson 95 % interval of {prefix}_exceedance, lower"}),
+        f"{prefix}_exceedance_hi": (("T_ig",), hi, {"units": "1", "long_name": f"{label}: Wilson 95 % interval of {prefix}_exceedance, upper"}),
         f"{prefix}_kde_exceedance": (("T_ig",), 1.0 - cdf_T, {"units": "1", "long_name": f"{label}: 1 - F_KDE(T_ig)"}),
         f"{prefix}_T_grid": ((grid_dim,), grid, {"units": "K", "long_name": f"{label}: KDE evaluation points"}),
         f"{prefix}_pdf": ((grid_dim,), pdf, {"units": "K-1", "long_name": f"{label}: KDE density of T_ps"}),
@@ -131,18 +156,42 @@ def _residence_block(values, name, T_ig):
     }
 
 
-def _mean_interval(per_realization, name, units, long_name):
-    """Mean over realizations with a percentile-bootstrap 95 % interval; a second axis is T_ig."""
+def _mean_interval(per_realization, name, units, long_name, comment=""):
+    """Ensemble mean over realizations (equal weights) of per-realization values (n,) or (n, T_ig), with
+
+    - ``_lo``/``_hi``: percentile-bootstrap 95 % interval of the mean (stats.bootstrap_mean_interval);
+    - ``_max_share``: largest value / sum of values (stats.max_share);
+    - ``_tail_index``: Hill estimate from the top 10 % (stats.hill_tail_index);
+    - ``_interval_reliable``: 1 where the tail index is >= stats.TAIL_INDEX_RELIABLE, else 0 (the measured
+      coverage of the bootstrap interval is then well below 95 %: 0.72-0.78 at tail index 1.5, n = 600);
+    - ``_quantile``: median, 90 % and 99 % quantiles of the per-realization values (stable under heavy
+      tails).
+    """
     v = np.asarray(per_realization, float)
     cols = v[:, None] if v.ndim == 1 else v
     est = np.array([c.mean() if c.size else np.nan for c in cols.T])
     lo, hi = np.array([stats.bootstrap_mean_interval(c) for c in cols.T]).T
+    share = np.array([stats.max_share(c) if (c >= 0).all() else np.nan for c in cols.T])
+    tail = np.array([stats.hill_tail_index(c) for c in cols.T])
+    reliable = (np.nan_to_num(tail, nan=-1.0) >= stats.TAIL_INDEX_RELIABLE).astype(np.int8)
+    quant = np.array([np.quantile(c, QUANTILES) if c.size else np.full(QUANTILES.size, np.nan) for c in cols.T])
     dims = () if v.ndim == 1 else ("T_ig",)
     shape = (lambda a: a[0]) if v.ndim == 1 else (lambda a: a)
+    anc = " ".join(f"{name}_{s}" for s in ("lo", "hi", "max_share", "tail_index", "interval_reliable"))
     return {
-        name: (dims, shape(est), {"units": units, "long_name": long_name}),
-        f"{name}_lo": (dims, shape(lo), {"units": units, "long_name": "bootstrap 95 % interval over realizations, lower"}),
-        f"{name}_hi": (dims, shape(hi), {"units": units, "long_name": "bootstrap 95 % interval over realizations, upper"}),
+        name: (dims, shape(est), {"units": units, "long_name": long_name, "cell_methods": "realization: mean",
+                                  "ancillary_variables": anc, "comment": comment}),
+        f"{name}_lo": (dims, shape(lo), {"units": units, "long_name": f"percentile-bootstrap 95 % interval of {name} over realizations, lower"}),
+        f"{name}_hi": (dims, shape(hi), {"units": units, "long_name": f"percentile-bootstrap 95 % interval of {name} over realizations, upper"}),
+        f"{name}_max_share": (dims, shape(share), {"units": "1", "long_name": f"{name}: share of the sum over realizations carried by the largest one"}),
+        f"{name}_tail_index": (dims, shape(tail), {"units": "1", "long_name": f"{name}: Hill tail index of the per-realization values (top {stats.HILL_FRACTION:.0%})",
+                                                   "comment": "NaN: fewer than 10 % of the realizations are positive; inf: no tail"}),
+        f"{name}_interval_reliable": (dims, shape(reliable), {"units": "1", "long_name": f"{name}: 1 if its bootstrap interval is reliable",
+                                                               "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "not_reliable reliable",
+                                                               "comment": f"0 where the tail index is below {stats.TAIL_INDEX_RELIABLE:g} or not estimated: "
+                                                                          "the measured coverage of the 95 % percentile-bootstrap interval of the mean of Pareto samples "
+                                                                          "(n = 600) is 0.72-0.78 at tail index 1.5 and 0.90-0.93 at 3"}),
+        f"{name}_quantile": (dims + ("quantile",), quant if v.ndim == 2 else quant[0], {"units": units, "long_name": f"quantiles of the per-realization values of {name}"}),
     }
 
 
@@ -174,34 +223,47 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     d = ds.isel(realization=ok_idx)
     d = d.assign({v: d[v].astype("float64") for v in d.data_vars if d[v].dtype.kind == "f"}).chunk({"realization": -1})
     Tda = xr.DataArray(T_ig, dims="T_ig", coords={"T_ig": ds.T_ig})
+    bed = d.inflow_fraction < BED_FRACTION  # (realization, x, t): the frame holds bed material there
     with dask.config.set(scheduler="synchronous"):
-        # skipna=False: the realizations left are finite by their status (the solver's guards), so the
-        # NaN-skipping means (a copy of every array) are not needed; a NaN would show, not vanish
-        mean_T, mean_rate, mean_alpha, n_above, T_st, rate_st, ta, la, tmax, ehs, a0 = dask.compute(
-            d.T_ps.mean("realization", skipna=False).transpose("x", "t"),
-            d.rate.mean("realization", skipna=False).transpose("x", "t"),
+        # the maps are means over the realizations that hold bed material at (x, t); the realizations left
+        # are finite by their status (the solver's guards), so a NaN would show, not vanish
+        n_bed, T_sum, rate_sum, mean_alpha, mean_inflow, n_above, ta, la, tmax, ehs, a0, tint, rint, btime = dask.compute(
+            bed.sum("realization").transpose("x", "t"),
+            d.T_ps.where(bed, 0.0).sum("realization").transpose("x", "t"),
+            d.rate.where(bed, 0.0).sum("realization").transpose("x", "t"),
             d.alpha_s.mean("realization", skipna=False).transpose("x", "t"),
-            (d.T_ps > Tda).sum("realization").transpose("T_ig", "x", "t"),
-            d.T_ps.isel(x=slice(DROP_CELLS, None)).mean(("x", "t"), skipna=False),
-            d.rate.isel(x=slice(DROP_CELLS, None)).mean(("x", "t"), skipna=False),
+            d.inflow_fraction.mean("realization", skipna=False).transpose("x", "t"),
+            ((d.T_ps > Tda) & bed).sum("realization").transpose("T_ig", "x", "t"),
             d.time_above.transpose("realization", "x", "T_ig"), d.longest_above.transpose("realization", "x", "T_ig"),
-            d.T_ps_max.transpose("realization", "x"), d.E_hs_max, d.alpha_s_initial)
+            d.T_ps_max.transpose("realization", "x"), d.E_hs_max, d.alpha_s_initial,
+            d.T_ps_time_integral.transpose("realization", "x"), d.rate_time_integral.transpose("realization", "x"),
+            d.bed_time.transpose("realization", "x"))
     t = ds.t.values
     x = ds.x.values
     nx = x.size
-    lo, hi = stats.wilson_interval(n_above.values, np.full(n_above.shape, n_ok))
+    nb = n_bed.values
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean_T_map = np.where(nb > 0, T_sum.values / nb, np.nan)
+        mean_rate_map = np.where(nb > 0, rate_sum.values / nb, np.nan)
+        exc_map = np.where(nb > 0, n_above.values / nb, np.nan)
+    lo, hi = stats.wilson_interval(n_above.values, np.broadcast_to(nb, n_above.shape))
+    lo, hi = np.where(nb > 0, lo, np.nan), np.where(nb > 0, hi, np.nan)
+    frame_note = {"comment": f"bed material only ({BED}); " + FRAME_NOTE}
     data = {
-        "mean_T_ps": (("x", "t"), mean_T.values, {"units": "K", "long_name": "<T_ps>_s, ensemble mean of the pore-surface temperature"}),
-        "mean_rate": (("x", "t"), mean_rate.values, {"units": "s-1", "long_name": "<Rdot>_s, ensemble mean of the reaction rate"}),
-        "mean_alpha_s": (("x", "t"), mean_alpha.values, {"units": "1", "long_name": "<alpha_s>_s"}),
-        "exceedance": (("T_ig", "x", "t"), n_above.values / max(n_ok, 1), {"units": "1", "long_name": "P[T_ps > T_ig](x, t), fraction of realizations"}),
-        "exceedance_lo": (("T_ig", "x", "t"), lo, {"units": "1", "long_name": "Wilson 95 % interval, lower"}),
-        "exceedance_hi": (("T_ig", "x", "t"), hi, {"units": "1", "long_name": "Wilson 95 % interval, upper"}),
+        "mean_T_ps": (("x", "t"), mean_T_map, {"units": "K", "long_name": "<T_ps>_s, ensemble mean of the pore-surface temperature", "cell_methods": "realization: mean", **frame_note}),
+        "mean_rate": (("x", "t"), mean_rate_map, {"units": "s-1", "long_name": "<Rdot>_s, ensemble mean of the reaction rate", "cell_methods": "realization: mean", **frame_note}),
+        "mean_alpha_s": (("x", "t"), mean_alpha.values, {"units": "1", "long_name": "<alpha_s>_s (all material)", "cell_methods": "realization: mean", "comment": FRAME_NOTE}),
+        "mean_inflow_fraction": (("x", "t"), mean_inflow.values, {"units": "1", "long_name": "ensemble mean of inflow_fraction (1: material injected through the piston face)", "cell_methods": "realization: mean", "comment": FRAME_NOTE}),
+        "n_bed": (("x", "t"), nb, {"units": "1", "long_name": "number of realizations holding bed material at (x, t)"}),
+        "exceedance": (("T_ig", "x", "t"), exc_map, {"units": "1", "long_name": "P[T_ps > T_ig](x, t), fraction of the realizations holding bed material", "ancillary_variables": "exceedance_lo exceedance_hi", **frame_note}),
+        "exceedance_lo": (("T_ig", "x", "t"), lo, {"units": "1", "long_name": "Wilson 95 % interval of exceedance, lower"}),
+        "exceedance_hi": (("T_ig", "x", "t"), hi, {"units": "1", "long_name": "Wilson 95 % interval of exceedance, upper"}),
     }
     # probe time: the saved frame at or just below analysis.probe.t
     k_h = int(np.searchsorted(t, cfg.analysis.probe.t * (1 + 1e-9), side="right") - 1)
-    a_comp, level = front_levels(mean_alpha.values[:, k_h], cfg.porosity.mean)
-    x_front = front_position(mean_alpha.values[:, k_h], x, level)
+    start = first_bed_cell(mean_inflow.values[:, k_h])  # the ensemble-mean front is searched in the bed
+    a_comp, level = front_levels(mean_alpha.values[:, k_h], cfg.porosity.mean, start)
+    x_front = front_position(mean_alpha.values[:, k_h], x, level, start)
     if cfg.analysis.probe.x == "auto":
         if not np.isfinite(x_front):
             raise ReductionError("analysis.probe: no compaction front in the ensemble mean at t_h; choose probe.x")
@@ -210,41 +272,73 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
         i_h = int(np.argmin(np.abs(x - float(cfg.analysis.probe.x))))
     T_h = d.T_ps.isel(t=k_h).transpose("realization", "x").values  # one frame, in memory
     a_h = d.alpha_s.isel(t=k_h).transpose("realization", "x").values
-    data.update(_kde_block(T_h[:, i_h], "probe", "T_point", T_ig))
-    data["probe_samples"] = (("realization_ok",), T_h[:, i_h], {"units": "K", "long_name": "T_ps(x_h, t_h) per realization that did not fail, in realization order"})
+    f_h = d.inflow_fraction.isel(t=k_h).transpose("realization", "x").values
+    T_h = np.where(f_h < BED_FRACTION, T_h, np.nan)  # injected material is no sample
+    data.update(_kde_block(T_h[:, i_h], "probe", T_ig))
+    data["probe_samples"] = (("realization_ok",), T_h[:, i_h], {"units": "K", "long_name": "T_ps(x_h, t_h) per realization that did not fail (NaN: no bed material there)"})
     off = np.clip(i_h + PROBE_OFFSETS, 0, nx - 1)
     k_off = np.array([[(T_h[:, i] > T).sum() for T in T_ig] for i in off])
-    lo_o, hi_o = stats.wilson_interval(k_off, np.full_like(k_off, n_ok))
-    data["probe_offset_exceedance"] = (("offset", "T_ig"), k_off / max(n_ok, 1), {"units": "1", "long_name": "fraction above T_ig at x_h + offset cells"})
-    data["probe_offset_exceedance_lo"] = (("offset", "T_ig"), lo_o, {"units": "1", "long_name": "Wilson 95 % interval, lower"})
-    data["probe_offset_exceedance_hi"] = (("offset", "T_ig"), hi_o, {"units": "1", "long_name": "Wilson 95 % interval, upper"})
+    n_off = np.array([np.isfinite(T_h[:, i]).sum() for i in off])[:, None] * np.ones((1, len(T_ig)), dtype=np.int64)
+    lo_o, hi_o = stats.wilson_interval(k_off, n_off)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        data["probe_offset_exceedance"] = (("offset", "T_ig"), np.where(n_off > 0, k_off / np.maximum(n_off, 1), np.nan), {"units": "1", "long_name": "fraction above T_ig at x_h + offset cells (bed material only)", "ancillary_variables": "probe_offset_exceedance_lo probe_offset_exceedance_hi", "comment": FRAME_NOTE})
+    data["probe_offset_exceedance_lo"] = (("offset", "T_ig"), lo_o, {"units": "1", "long_name": "Wilson 95 % interval of probe_offset_exceedance, lower"})
+    data["probe_offset_exceedance_hi"] = (("offset", "T_ig"), hi_o, {"units": "1", "long_name": "Wilson 95 % interval of probe_offset_exceedance, upper"})
     if cfg.analysis.probe.follow_front:
-        own = np.array([front_cell(a_h[r], level) for r in range(n_ok)], dtype=np.int64)
+        own = np.array([front_cell(a_h[r], level, first_bed_cell(f_h[r])) for r in range(n_ok)], dtype=np.int64)
         peak = np.full(n_ok, np.nan)
         for r in range(n_ok):
             if own[r] >= 0:
-                peak[r] = T_h[r, max(own[r] - 2, 0):own[r] + 3].max()
-        data.update(_kde_block(peak, "front", "T_point", T_ig))
-        data["front_samples"] = (("realization_ok",), peak, {"units": "K", "long_name": "peak T_ps within +-2 cells of each realization's own front at t_h"})
+                peak[r] = np.nanmax(np.r_[T_h[r, max(own[r] - 2, 0):own[r] + 3], -np.inf])
+        peak[~np.isfinite(peak)] = np.nan
+        data.update(_kde_block(peak, "front", T_ig))
+        data["front_samples"] = (("realization_ok",), peak, {"units": "K", "long_name": "peak T_ps within +-2 cells of each realization's own front at t_h (bed material only)"})
         data["front_cell"] = (("realization_ok",), own, {"units": "1", "long_name": "each realization's front cell at t_h (-1: none)"})
-    # pooled, time-weighted space-time statistics from the exact accumulators (cells beside the piston dropped)
-    t_end = cfg.time.t_end
-    ta_v = ta.values[:, DROP_CELLS:, :]  # (realization, x, T_ig)
-    la_v = la.values[:, DROP_CELLS:, :]
-    data.update(_mean_interval(ta_v.sum(axis=1) / ((nx - DROP_CELLS) * t_end), "pooled_exceedance", "1",
-                               "pooled space-time fraction of time with T_ps > T_ig (time-weighted, every step)"))
+    # pooled, time-weighted space-time statistics from the exact per-step accumulators, over the bed: every
+    # accumulator counts a step only where the cell holds bed material at its end (solver hotspot_step)
+    ta_v = ta.values  # (realization, x, T_ig)
+    la_v = la.values
+    bt = btime.values  # (realization, x): time each cell held bed material
+    bed_total = bt.sum(axis=1)  # (realization,): bed space-time, s (per cell width)
+    step_note = f"exact per-step integral (every time step, the step's end value), {BED}"
+    data.update(_mean_interval(ta_v.sum(axis=1) / bed_total[:, None], "pooled_exceedance", "1",
+                               "pooled space-time fraction of bed material with T_ps > T_ig (time-weighted, every step)",
+                               "per realization sum_x time_above / sum_x bed_time; " + step_note))
     data.update(_mean_interval((ta_v > 0).mean(axis=1), "fraction_any_above", "1",
-                               "fraction of (cell, realization) pairs with any time above T_ig"))
+                               "fraction of (cell, realization) pairs with any time above T_ig",
+                               "per realization the fraction of the cells with time_above > 0; every cell holds bed material at t = 0; " + step_note))
     data.update(_residence_block(ta_v, "time_above", T_ig))
     data.update(_residence_block(la_v, "longest_above", T_ig))
-    data.update(_mean_interval(T_st.values, "mean_T_ps_spacetime", "K", "space-time mean of <T_ps>_s"))
-    data.update(_mean_interval(rate_st.values, "mean_rate_spacetime", "s-1", "space-time mean of <Rdot>_s"))
-    data["T_ps_max_mean"] = (("x",), tmax.values.mean(axis=0), {"units": "K", "long_name": "ensemble mean of the per-step maximum of T_ps"})
+    T_st = tint.values.sum(axis=1) / bed_total
+    rate_st = rint.values.sum(axis=1) / bed_total
+    data.update(_mean_interval(T_st, "mean_T_ps_spacetime", "K", "space-time mean of T_ps over the bed",
+                               "per realization sum_x int T_ps dt / sum_x bed_time (weights dt dx over bed material), "
+                               "then the mean over realizations; " + step_note))
+    data.update(_mean_interval(rate_st, "mean_rate_spacetime", "s-1", "space-time mean of the reaction rate over the bed",
+                               "per realization sum_x int Rdot dt / sum_x bed_time (weights dt dx over bed material), "
+                               "then the mean over realizations; " + step_note))
+    data.update(_mean_interval(rint.values.sum(axis=1) * cfg.dx, "rate_integral", "m",
+                               "integral of the reaction rate over time and over the bed length",
+                               "per realization sum_x dx int Rdot dt over bed material: the reaction progress "
+                               "(expected Arrhenius events per reacting unit, no depletion) integrated along x; " + step_note))
+    data.update(_mean_interval(np.nanmax(tmax.values, axis=1), "peak_T_ps", "K",
+                               "peak T_ps of a realization (maximum over bed cells and every step)", step_note))
+    data["rate_time_integral"] = (("x",), rint.values.mean(axis=0), {"units": "1", "long_name": "ensemble mean of the time integral of the rate in each cell",
+                                                                       "cell_methods": "time: sum realization: mean",
+                                                                       "comment": "int Rdot dt over the time the cell held bed material: the reaction progress "
+                                                                                  "(expected Arrhenius events per reacting unit) without depletion; " + step_note})
+    data["bed_time_mean"] = (("x",), bt.mean(axis=0), {"units": "s", "long_name": "ensemble mean of the time each cell held bed material",
+                                                       "cell_methods": "time: sum realization: mean"})
+    data["T_ps_max_mean"] = (("x",), tmax.values.mean(axis=0), {"units": "K", "long_name": "ensemble mean of the per-step maximum of T_ps",
+                                                                "cell_methods": "time: maximum realization: mean", "comment": step_note})
     budget = energy_budget(cfg)
-    exceeded = ehs.values > budget
+    # no budget (no piston): nothing to exceed, the diagnostic does not apply
+    exceeded = (ehs.values > budget) if budget > 0 else np.zeros(ehs.shape, dtype=bool)
     data["energy_budget"] = ((), budget, {"units": "J kg-1", "long_name": "internal energy the shock delivers, u_p^2/2"})
-    data["E_hs_max"] = ((), float(ehs.values.max()) if n_ok else np.nan, {"units": "J kg-1", "long_name": "largest hot-spot heat per unit solid mass"})
-    data["energy_budget_exceeded"] = ((), np.int8(exceeded.any()), {"units": "1", "long_name": "1 if E_hs exceeded the budget in any realization (model not energy-consistent)"})
+    data["E_hs_max"] = ((), float(ehs.values.max()) if n_ok else np.nan, {"units": "J kg-1", "long_name": "largest hot-spot heat per unit solid mass (bed material)"})
+    data["energy_budget_exceeded"] = ((), np.int8(exceeded.any()), {"units": "1", "long_name": "1 if E_hs exceeded the budget in any realization (model not energy-consistent)",
+                                                                     "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": "within_budget budget_exceeded",
+                                                                     "comment": "always 0 when energy_budget is 0 (no piston: no budget to compare with)"})
     data["energy_budget_exceeded_fraction"] = ((), exceeded.mean() if n_ok else np.nan, {"units": "1", "long_name": "fraction of realizations whose E_hs exceeded the budget"})
     # counts and the heterogeneity measures
     data["n_realizations"] = ((), n_total, {"units": "1", "long_name": "realizations run"})
@@ -262,16 +356,25 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int) -> xr.Dataset:
     if n_ok:
         data["example_alpha_s"] = (("x", "t"), d.alpha_s.isel(realization=0).transpose("x", "t").values, {"units": "1", "long_name": "alpha_s of the first realization that did not fail"})
         data["example_T_ps"] = (("x", "t"), d.T_ps.isel(realization=0).transpose("x", "t").values, {"units": "K", "long_name": "T_ps of the first realization that did not fail"})
+        data["example_inflow_fraction"] = (("x", "t"), d.inflow_fraction.isel(realization=0).transpose("x", "t").values, {"units": "1", "long_name": "inflow_fraction of the first realization that did not fail"})
     coords = {"x": ("x", x, {"units": "m", "long_name": "cell centre"}),
               "t": ("t", t, {"units": "s", "long_name": "time"}),
               "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold temperature"}),
               "offset": ("offset", PROBE_OFFSETS, {"units": "1", "long_name": "cells from x_h"}),
               "quantile": ("quantile", QUANTILES, {"units": "1", "long_name": "quantile level"}),
               "sigma": ((), sig, {"units": "1", "long_name": "standard deviation of the initial alpha_s"}),
-              "sigma_index": ((), sigma_index, {"units": "1"})}
+              "sigma_index": ((), sigma_index, {"units": "1", "long_name": "index of sigma in porosity.sigma"}),
+              "realization_ok": ("realization_ok", ds.realization.values[ok_idx],
+                                 {"units": "1", "long_name": "realization index (within its sigma) of each realization that did not fail"})}
     out = xr.Dataset(data, coords=coords, attrs=_attrs(cfg, f"hotspots products, sigma = {sig:g}"))
+    out = out.set_coords([v for v in ("time_above_grid", "longest_above_grid") if v in out])
     out.attrs.update({
-        "pooled_statistics": f"time-weighted over every time step; the first {DROP_CELLS} cells beside the piston are dropped",
+        "pooled_statistics": f"time-weighted over every time step (exact per-step accumulators); {BED}",
+        "bed_material": f"every statistic counts only bed material: {BED}; frame statistics per saved frame, "
+                        "accumulators per time step",
+        "frames": FRAME_NOTE,
+        "interval_method": "percentile bootstrap (1000 resamples) of the mean over realizations; <name>_interval_reliable = 0 "
+                           f"where the Hill tail index (top {stats.HILL_FRACTION:.0%}) is below {stats.TAIL_INDEX_RELIABLE:g}",
         "kde_bandwidth_rule": "Gaussian kernel, h = MAD/0.6745 (4/(3N))^(1/5) (MATLAB ksdensity default); residence times reflected at 0",
         "probe_rule": "t_h: saved frame at or below analysis.probe.t; x_h (x: auto): the cell centre nearest to where <alpha_s>, "
                       "scanned from the piston, first falls below the midpoint of its initial value and its maximum at t_h",
@@ -316,7 +419,7 @@ def reduce_sigma(cfg, sigma_index, files, output) -> int:
     return 0
 
 
-SUMMARY_EXCLUDE_DIMS = {"x", "t", "T_point", "tau_point", "realization_ok", "offset", "failed"}
+SUMMARY_EXCLUDE_DIMS = {"x", "t", "probe_T_grid", "front_T_grid", "tau_point", "realization_ok", "offset", "failed"}
 
 
 def summarize(cfg, files, output) -> int:
@@ -328,7 +431,8 @@ def summarize(cfg, files, output) -> int:
                 if "sigma_index" not in p.variables:
                     raise ValueError("not a hotspots product (no sigma_index)")
                 keep = [v for v in p.data_vars if not (set(p[v].dims) & SUMMARY_EXCLUDE_DIMS)]
-                parts.append(p[keep].load())
+                part = p[keep].load()
+                parts.append(part.drop_vars([c for c in part.coords if set(part[c].dims) & SUMMARY_EXCLUDE_DIMS]))
         except (OSError, ValueError) as e:
             print(f"error: {f}: cannot read a product: {e}", file=sys.stderr)
             return 2
@@ -341,9 +445,12 @@ def summarize(cfg, files, output) -> int:
     s = xr.concat(parts, dim="sigma", coords="minimal", compat="override", join="override")
     s = s.drop_vars("sigma_index", errors="ignore")
     s.encoding = {}  # the per-sigma files declare their empty "failed" dimension unlimited
+    for v in s.variables.values():  # the per-sigma "coordinates" attributes name sigma_index, dropped here
+        v.encoding.pop("coordinates", None)
     s["sigma"].attrs = {"units": "1", "long_name": "standard deviation of the initial alpha_s"}
     s.attrs = _attrs(cfg, "hotspots summary across sigma")
-    s.attrs["pooled_statistics"] = parts[0].attrs.get("pooled_statistics", "")
+    for a in ("pooled_statistics", "bed_material", "frames", "interval_method"):
+        s.attrs[a] = parts[0].attrs.get(a, "")
     s.attrs["kde_bandwidth_rule"] = parts[0].attrs.get("kde_bandwidth_rule", "")
     s.attrs["probe_rule"] = parts[0].attrs.get("probe_rule", "")
     s.attrs["energy_budget_note"] = ("energy_budget_exceeded = 1 means the hot-spot model deposited more heat than the "

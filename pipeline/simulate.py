@@ -40,6 +40,9 @@ ALWAYS_SAVED = ("inflow_fraction",)
 EXACT_VARS = ("time_above", "longest_above", "T_ps_max", "T_ps_time_integral", "rate_time_integral", "bed_time",
               "alpha_s_initial")
 FIELD_CODE = {name: code for code, name in enumerate(S.FIELD_NAMES)}
+# CF flag_meanings of ``status``: one blank-separated word per value of state.STATUS_REASONS
+STATUS_WORDS = ("ok", "alpha_s_out_of_range", "inadmissible_pressure", "non_finite_state", "time_step_collapsed")
+assert len(STATUS_WORDS) == len(S.STATUS_REASONS)
 
 
 class NumericalFailure(RuntimeError):
@@ -185,7 +188,7 @@ def _diagnostics(cfg, out, dims):
     v = {
         "status": (dims, out["status"], {"long_name": "realization status", "units": "1",
                                          "flag_values": np.arange(len(S.STATUS_REASONS), dtype=np.int32),
-                                         "flag_meanings": reasons}),
+                                         "flag_meanings": " ".join(STATUS_WORDS), "comment": reasons}),
         "fail_cell": (dims, out["fail_cell"], {"long_name": "cell index of the failure (-1 if none)", "units": "1"}),
         "fail_time": (dims, out["fail_time"], {"long_name": "time of the failure (NaN if none)", "units": "s"}),
         "steps": (dims, out["steps"], {"long_name": "time steps taken", "units": "1"}),
@@ -200,9 +203,13 @@ def _diagnostics(cfg, out, dims):
                                                                           "balance", "units": "1"}),
         "E_hs_max": (dims, out["E_hs_max"], {"long_name": "largest hot-spot heat per unit solid mass",
                                              "units": "J kg-1"}),
-        "energy_budget_exceeded": (dims, (out["E_hs_max"] > budget).astype(np.int8),
+        # no budget (no piston): nothing to exceed, the diagnostic does not apply
+        "energy_budget_exceeded": (dims, ((out["E_hs_max"] > budget) & (budget > 0)).astype(np.int8),
                                    {"long_name": "E_hs exceeded the shock's internal-energy budget u_p^2/2",
-                                    "units": "1", "energy_budget": budget}),
+                                    "units": "1", "energy_budget": budget,
+                                    "flag_values": np.array([0, 1], dtype=np.int8),
+                                    "flag_meanings": "within_budget budget_exceeded",
+                                    "comment": "always 0 when the budget is 0 (no piston)"}),
     }
     return v
 
@@ -219,24 +226,24 @@ def _result_vars(cfg, out):
     step_rule = "sum over every time step of dt times the step's end value" + bed
     data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
                           {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)" + bed,
-                           "cell_methods": "t: sum"})
+                           "cell_methods": "time: sum"})
     data["longest_above"] = (("realization", "x", "T_ig"), np.transpose(out["longest_above"], (2, 1, 0)),
                              {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"
-                              + bed, "cell_methods": "t: maximum"})
+                              + bed, "cell_methods": "time: maximum"})
     data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T,
-                        {"units": "K", "long_name": "maximum of T_ps over all steps" + bed, "cell_methods": "t: maximum"})
+                        {"units": "K", "long_name": "maximum of T_ps over all steps" + bed, "cell_methods": "time: maximum"})
     data["T_ps_time_integral"] = (("realization", "x"), out["T_ps_int"].T,
                                   {"units": "K s", "long_name": "time integral of T_ps (exact per step)",
-                                   "comment": step_rule, "cell_methods": "t: sum"})
+                                   "comment": step_rule, "cell_methods": "time: sum"})
     data["rate_time_integral"] = (("realization", "x"), out["rate_int"].T,
                                   {"units": "1", "long_name": "time integral of the reaction rate (exact per step)",
                                    "comment": "integral of Rdot dt in the cell: the reaction progress (expected "
                                               "number of Arrhenius events per reacting unit) without depletion; "
-                                              + step_rule, "cell_methods": "t: sum"})
+                                              + step_rule, "cell_methods": "time: sum"})
     data["bed_time"] = (("realization", "x"), out["bed_time"].T,
                         {"units": "s", "long_name": "time the cell held bed material (inflow_fraction < 0.5)",
                          "comment": "sum of dt over the steps that end with bed material in the cell",
-                         "cell_methods": "t: sum"})
+                         "cell_methods": "time: sum"})
     data.update(_diagnostics(cfg, out, ("realization",)))
     return data
 
@@ -259,8 +266,8 @@ def deterministic_dataset(cfg, alpha_s=None, title="hotspots simulation", extra_
 
 def _coords(x, t, T_ig):
     return {
-        "x": ("x", x, {"units": "m", "long_name": "cell centre", "axis": "X"}),
-        "t": ("t", t, {"units": "s", "long_name": "time", "axis": "T"}),
+        "x": ("x", x, {"units": "m", "long_name": "cell centre"}),
+        "t": ("t", t, {"units": "s", "long_name": "time"}),
         "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold temperature"}),
     }
 
@@ -326,6 +333,8 @@ def write_netcdf(ds: xr.Dataset, path, dtype="float32") -> None:
             if "realization" in var.dims and var.ndim >= 2:
                 e["chunksizes"] = tuple(1 if d == "realization" else ds.sizes[d] for d in var.dims)
         enc[name] = e
+    for name in ds.coords:  # CF 2.5.1: coordinate variables carry no _FillValue
+        enc[name] = {"_FillValue": None}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:

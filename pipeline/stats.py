@@ -7,7 +7,9 @@
   :func:`reflected_kde_pdf_cdf`.
 - Exceedance fractions with Wilson intervals (Fig. 6 right): :func:`exceedance_fraction`,
   :func:`wilson_interval`.
-- A percentile-bootstrap interval of a mean: :func:`bootstrap_mean_interval`.
+- A percentile-bootstrap interval of a mean: :func:`bootstrap_mean_interval`; for heavy tails the share of
+  the largest sample (:func:`max_share`) and the Hill estimate of the tail index
+  (:func:`hill_tail_index`), which decide whether that interval can be trusted (TAIL_INDEX_RELIABLE).
 - Reference residence-time reductions of sampled time series: :func:`residence_time`,
   :func:`longest_time_above`.
 
@@ -25,6 +27,8 @@ __all__ = [
     "bootstrap_mean_interval",
     "ecdf",
     "exceedance_fraction",
+    "hill_tail_index",
+    "max_share",
     "kde_grid",
     "kde_pdf_cdf",
     "ksdensity_bandwidth",
@@ -400,6 +404,45 @@ def bootstrap_mean_interval(samples, confidence: float = 0.95, n_resamples: int 
         rng=np.random.default_rng(seed),
     )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+#: Fraction of the sample, its largest values, that the Hill estimator uses.
+HILL_FRACTION = 0.1
+#: Below this tail index the percentile-bootstrap 95 % interval of a mean is not reliable.  Measured
+#: (tests/test_heavy_tails.py: Pareto samples, n = 600, 200 repetitions): coverage 0.72-0.78 at tail index
+#: 1.5, 0.90-0.93 at 3; BCa reached 0.80 at 1.5: no bootstrap variant reaches 0.90 with an infinite variance.
+TAIL_INDEX_RELIABLE = 2.0
+
+
+def hill_tail_index(samples, fraction: float = HILL_FRACTION) -> float:
+    """Hill estimate of the tail index alpha (P[X > x] ~ x^-alpha) from the k = ceil(fraction n) largest
+    values: 1/alpha = mean_{i <= k} ln(X_(i)/X_(k+1)), X_(1) >= X_(2) >= ... (Hill 1975).
+
+    Only positive samples have a logarithm; if fewer than k + 1 of the n samples are positive (the mean is
+    carried by fewer than ``fraction`` of them) the index is not estimated: NaN.  A sample whose top k + 1
+    values are all equal (no tail) returns inf.
+    """
+    x = _finite_samples(samples)
+    n = x.size
+    k = int(math.ceil(fraction * n))
+    if n < 2 or k < 1:
+        return math.nan
+    top = np.sort(x)[::-1][: k + 1]
+    if top[-1] <= 0.0:
+        return math.nan
+    m = float(np.mean(np.log(top[:k] / top[k])))
+    return math.inf if m == 0.0 else 1.0 / m
+
+
+def max_share(samples) -> float:
+    """Share of the sum carried by the largest sample, max(x)/sum(x) (x >= 0); NaN when the sum is 0."""
+    x = _finite_samples(samples)
+    if x.size == 0:
+        return math.nan
+    if (x < 0).any():
+        raise ValueError("max_share needs non-negative samples")
+    total = float(x.sum())
+    return float(x.max()) / total if total > 0 else math.nan
 
 
 def _time_weights(values: np.ndarray, dt) -> np.ndarray:

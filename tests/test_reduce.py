@@ -6,13 +6,14 @@ import pytest
 import xarray as xr
 
 from pipeline.config import load_config
-from pipeline.reduce import DROP_CELLS, reduce_sigma, summarize
+from pipeline.reduce import reduce_sigma, summarize
 from pipeline.simulate import write_netcdf
 
 ROOT = Path(__file__).resolve().parents[1]
 R, NX, NT = 40, 20, 11
 T_END = 10e-6
 T_IG = [600.0, 650.0]
+N_INJ = 2  # cells 0, 1 hold material injected through the piston face (inflow_fraction = 1) in every frame
 
 
 def _cfg(**extra):
@@ -22,8 +23,11 @@ def _cfg(**extra):
     return load_config(ROOT / "configs" / "quick.yaml", sets + [f"{k}={v}" for k, v in extra.items()])
 
 
-def _synthetic(cfg, sigma_index, failed=()):
-    """Front in cell 2 + k at frame k; T_ps = 300 + 10 r on the front cell of realization r, 300 K elsewhere."""
+def _synthetic(cfg, sigma_index, failed=(), T_injected=5000.0):
+    """Front in cell 2 + k at frame k; T_ps = 300 + 10 r on the front cell of realization r, 300 K elsewhere
+    in the bed, ``T_injected`` in the injected cells 0, 1 (which no statistic may see).  Accumulators as the
+    solver leaves them: nothing in the injected cells, bed_time = t_end elsewhere; realization r has
+    int T_ps dt = (300 + r) bed_time and int Rdot dt = 1e-3 (r + 1) bed_time in every bed cell."""
     x = (np.arange(NX) + 0.5) * cfg.dx
     t = np.linspace(0, T_END, NT)
     a = np.full((R, NX, NT), 0.8)
@@ -32,22 +36,33 @@ def _synthetic(cfg, sigma_index, failed=()):
         a[:, : 2 + k, k] = 0.97
         a[:, 2 + k, k] = 0.86  # partly compacted front cell: the mean front lies 0.77 dx past cell 1 + k
         T[:, 2 + k, k] = 300.0 + 10.0 * np.arange(R)
+    T_max = T.max(axis=2)
+    T[:, :N_INJ, :] = T_injected
+    f = np.zeros((R, NX, NT))
+    f[:, :N_INJ, :] = 1.0
     rate = 1e-3 * T
+    bt = np.full((R, NX), T_END)
+    bt[:, :N_INJ] = 0.0
+    r_col = np.arange(R)[:, None]
     # residence accumulators: realization r spends r * 1e-7 s above the first threshold in each of cells 0..9
     ta = np.zeros((R, NX, len(T_IG)))
-    ta[:, :10, 0] = (np.arange(R) * 1e-7)[:, None]
+    ta[:, N_INJ:10, 0] = (np.arange(R) * 1e-7)[:, None]
     la = 0.5 * ta
     status = np.zeros(R, dtype=np.int32)
     for r in failed:
         status[r] = 1
-        a[r] = T[r] = rate[r] = np.nan
+        a[r] = T[r] = rate[r] = f[r] = np.nan
     ds = xr.Dataset(
         {"alpha_s": (("realization", "x", "t"), a, {"units": "1"}),
          "T_ps": (("realization", "x", "t"), T, {"units": "K"}),
          "rate": (("realization", "x", "t"), rate, {"units": "s-1"}),
          "time_above": (("realization", "x", "T_ig"), ta, {"units": "s"}),
          "longest_above": (("realization", "x", "T_ig"), la, {"units": "s"}),
-         "T_ps_max": (("realization", "x"), T.max(axis=2), {"units": "K"}),
+         "inflow_fraction": (("realization", "x", "t"), f, {"units": "1"}),
+         "T_ps_max": (("realization", "x"), T_max, {"units": "K"}),
+         "T_ps_time_integral": (("realization", "x"), (300.0 + r_col) * bt, {"units": "K s"}),
+         "rate_time_integral": (("realization", "x"), 1e-3 * (r_col + 1.0) * bt, {"units": "1"}),
+         "bed_time": (("realization", "x"), bt, {"units": "s"}),
          "E_hs_max": (("realization",), np.full(R, 100.0), {"units": "J kg-1"}),
          "alpha_s_initial": (("realization", "x"), a[:, :, 0], {"units": "1"}),
          "rejections": (("realization",), np.zeros(R, dtype=np.int64), {"units": "1"}),
@@ -90,21 +105,66 @@ def test_probe_exceedance_and_front(files):
         ex = p.exceedance.sel(T_ig=600.0).values
         assert ex[7, 5] == pytest.approx(9 / 40) and ex[8, 5] == 0 and ex[7, 6] == 0
         assert p.mean_T_ps.values[7, 5] == pytest.approx(300 + 10 * np.arange(R).mean())
+        # the injected cells hold no bed material: no mean, no exceedance there (NaN, not 5000 K)
+        assert np.isnan(p.mean_T_ps.values[:N_INJ]).all() and np.isnan(ex[:N_INJ]).all()
+        assert np.nanmax(p.mean_T_ps.values) < 1000.0
+        # the KDE points are the coordinate of the PDF, the realizations that did not fail are named
+        assert p.probe_pdf.dims == ("probe_T_grid",) and "probe_T_grid" in p.coords
+        np.testing.assert_array_equal(p.realization_ok.values, np.arange(R))
     with xr.open_dataset(p1) as p:  # realization 39 failed: excluded and counted
         assert int(p.n_failed) == 1 and int(p.probe_n) == 39
         np.testing.assert_allclose(p.probe_exceedance.values, [8 / 39, 3 / 39])
+        np.testing.assert_array_equal(p.realization_ok.values, np.arange(R - 1))
+
+
+def test_space_time_means_come_from_the_exact_integrals(files):
+    """mean_T_ps_spacetime and mean_rate_spacetime are sum_x int f dt / sum_x bed_time per realization,
+    averaged over realizations (not the frame average: the frames here average to other values), with the
+    heavy-tail diagnostics of every ensemble mean."""
+    cfg, (p0, _), _ = files
+    with xr.open_dataset(p0) as p:
+        r = np.arange(R)
+        assert float(p.mean_T_ps_spacetime) == pytest.approx(300.0 + r.mean(), rel=1e-12)
+        assert float(p.mean_rate_spacetime) == pytest.approx(1e-3 * (r + 1).mean(), rel=1e-12)
+        assert float(p.mean_rate_spacetime_max_share) == pytest.approx(R / (R * (R + 1) / 2), rel=1e-12)
+        assert float(p.rate_integral) == pytest.approx(1e-3 * (r + 1).mean() * T_END * (NX - N_INJ) * cfg.dx, rel=1e-12)
+        np.testing.assert_allclose(p.mean_rate_spacetime_quantile.values, np.quantile(1e-3 * (r + 1), [0.5, 0.9, 0.99]))
+        # values 1..40: no heavy tail, the interval is reliable
+        assert float(p.mean_rate_spacetime_tail_index) > 2 and int(p.mean_rate_spacetime_interval_reliable) == 1
+        # peak T_ps of a realization: its hottest bed cell over every step, 300 + 10 r (not 5000 K)
+        np.testing.assert_allclose(p.peak_T_ps_quantile.values, np.quantile(300.0 + 10 * r, [0.5, 0.9, 0.99]))
+        assert p.mean_rate_spacetime.attrs["cell_methods"] == "realization: mean"
+        assert "mean_rate_spacetime_lo" in p.mean_rate_spacetime.attrs["ancillary_variables"].split()
+
+
+def test_no_statistic_sees_the_injected_material(tmp_path):
+    """The same bed with other values in the injected cells gives the same products, bit for bit."""
+    cfg = _cfg()
+    prods = []
+    for T_inj in (5000.0, 300.0):
+        ds = _synthetic(cfg, 0, (), T_injected=T_inj)
+        f = tmp_path / f"c_{T_inj:g}.nc"
+        write_netcdf(ds, f, "float64")
+        prod = tmp_path / f"p_{T_inj:g}.nc"
+        assert reduce_sigma(_cfg(**{"monte_carlo.chunk_size": R}), 0, [f], prod) == 0
+        prods.append(xr.open_dataset(prod))
+    a, b = prods
+    for v in a.data_vars:
+        if v.startswith("example_"):
+            continue
+        assert np.array_equal(a[v].values, b[v].values, equal_nan=a[v].dtype.kind == "f"), v
 
 
 def test_pooled_and_residence_statistics(files):
     cfg, (p0, _), _ = files
     with xr.open_dataset(p0) as p:
-        # sum over cells >= DROP_CELLS of r 1e-7 over cells 0..9, divided by (NX - DROP) t_end, averaged over r
-        expected = np.mean(np.arange(R) * 1e-7 * (10 - DROP_CELLS)) / ((NX - DROP_CELLS) * T_END)
+        # sum over the bed cells of r 1e-7 (cells 2..9), divided by the bed space-time (NX - 2) t_end, mean over r
+        expected = np.mean(np.arange(R) * 1e-7 * (10 - N_INJ)) / ((NX - N_INJ) * T_END)
         assert float(p.pooled_exceedance[0]) == pytest.approx(expected, rel=1e-12)
         assert float(p.pooled_exceedance[1]) == 0.0
-        # (cell, realization) pairs with any time above: r >= 1 in cells 2..9
-        assert float(p.fraction_any_above[0]) == pytest.approx((R - 1) / R * (10 - DROP_CELLS) / (NX - DROP_CELLS))
-        assert int(p.time_above_n[0]) == (R - 1) * (10 - DROP_CELLS) and int(p.time_above_n[1]) == 0
+        # (cell, realization) pairs with any time above, of all NX cells (bed material at t = 0): r >= 1 in cells 2..9
+        assert float(p.fraction_any_above[0]) == pytest.approx((R - 1) / R * (10 - N_INJ) / NX)
+        assert int(p.time_above_n[0]) == (R - 1) * (10 - N_INJ) and int(p.time_above_n[1]) == 0
         assert float(p.time_above_quantile.sel(quantile=0.5)[0]) == pytest.approx(np.median(np.arange(1, R)) * 1e-7)
         cdf = p.time_above_cdf.values[0]
         assert cdf[0] == pytest.approx(0.0, abs=1e-12) and cdf[-1] == pytest.approx(1.0, abs=1e-3)

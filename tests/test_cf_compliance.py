@@ -1,0 +1,55 @@
+"""Every NetCDF product passes the CF checker (IOOS compliance-checker, CF 1.10) without errors.
+
+The checker runs offline: it ships its copy of the CF standard-name table.  A chunk file, its per-sigma
+products and the summary of a small run of the quick study, and a deterministic run, are checked; the
+test fails on any high-priority (error) finding.
+"""
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline.config import load_config
+from pipeline.reduce import reduce_sigma, summarize
+from pipeline.simulate import chunk_dataset, deterministic_dataset, write_netcdf
+
+QUICK = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
+
+checker = pytest.importorskip("compliance_checker.runner")
+
+SETS = ["monte_carlo.realizations=8", "monte_carlo.chunk_size=8", "time.output_interval=2.0e-6"]
+
+
+def _errors(path, tmp_path):
+    from compliance_checker.runner import CheckSuite, ComplianceChecker
+
+    CheckSuite().load_all_available_checkers()
+    report = tmp_path / (path.name + ".json")
+    ComplianceChecker.run_checker(str(path), ["cf:1.10"], 0, "normal", output_filename=str(report),
+                                  output_format="json")
+    r = json.loads(report.read_text())["cf:1.10"]
+    return [m for p in r.get("high_priorities", []) for m in p["msgs"]]
+
+
+@pytest.fixture(scope="module")
+def netcdf_files(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("cf")
+    cfg = load_config(QUICK, SETS)
+    files, products = [], []
+    for s in range(len(cfg.porosity.sigma)):
+        chunk = tmp / f"chunk_s{s}.nc"
+        write_netcdf(chunk_dataset(cfg, s, 0), chunk, cfg.output.dtype)
+        prod = tmp / f"sigma_{s}.nc"
+        assert reduce_sigma(cfg, s, [chunk], prod) == 0
+        files += [chunk, prod]
+        products.append(prod)
+    summary = tmp / "summary.nc"
+    assert summarize(cfg, products, summary) == 0
+    det = tmp / "deterministic.nc"
+    write_netcdf(deterministic_dataset(load_config(QUICK, SETS + ["porosity=null"])), det)
+    return files + [summary, det]
+
+
+def test_products_have_no_cf_errors(netcdf_files, tmp_path):
+    found = {f.name: _errors(f, tmp_path) for f in netcdf_files}
+    assert not any(found.values()), found
