@@ -47,7 +47,7 @@ def test_accumulators_are_the_end_value_rectangle_rule_of_every_step():
     prm = solver_params(cfg)
     alpha, _ = sample_fields(cfg, 4, [7])  # sigma = 0.05: hot spots at the front
     U0 = initial_state(cfg, prm, alpha)
-    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    T_ig = np.array([320.0, 400.0, 600.0])  # the front of the first 3 us crosses the lower two
     fid = [S.F_T_PS, S.F_RATE, S.F_INFLOW]
     n = 120
     t_steps = _step_times(U0, prm, fid, T_ig, n, 1e-3)
@@ -63,6 +63,12 @@ def test_accumulators_are_the_end_value_rectangle_rule_of_every_step():
              "bed_time": (dt * bed).sum(axis=0)}
     for k, v in exact.items():
         np.testing.assert_allclose(out[k][:, 0], v, rtol=1e-12, atol=0, err_msg=k)
+    # the residence accumulators and T_ps_max follow the same bed rule (injected material is never above)
+    for q, thr in enumerate(T_ig):
+        np.testing.assert_allclose(out["time_above"][q, :, 0], (dt * bed * (T_ps[1:] > thr)).sum(axis=0),
+                                   rtol=1e-12, atol=0)
+    assert np.array_equal(out["T_ps_max"][:, 0], np.where(f < S.BED_FRACTION, T_ps, 0.0).max(axis=0))
+    assert (out["time_above"][1] > 0).any()
     # the old definition: the mean of the frames saved every 15 steps (0.2 us) over the bed
     bed_frames = f[15::15] < S.BED_FRACTION
     frame_mean = (rate[15::15] * bed_frames).sum() / bed_frames.sum()
@@ -109,3 +115,21 @@ def test_injected_cells_of_a_uniform_bed():
     bt = ds.bed_time.values
     assert np.all(bt[k + 1:] == pytest.approx(t_end, rel=1e-12))  # bed material throughout
     assert np.all(bt[:k] < t_end) and np.all(np.diff(bt[:k]) > 0)  # reached later the farther from x = 0
+
+
+def test_energy_budget_flag_needs_a_budget():
+    """energy_budget_exceeded compares E_hs with u_p^2/2; without a piston the budget is 0 and the flag is
+    never set, whatever heat was deposited."""
+    from pipeline.simulate import _diagnostics, energy_budget
+
+    def out(e_hs):
+        z = np.zeros((4, 2))
+        return {"totals0": z + 1.0, "totals1": z + 1.0, "boundary_flux": np.zeros((4, 2, 2)), "status": np.zeros(2),
+                "fail_cell": np.zeros(2), "fail_time": np.zeros(2), "steps": np.zeros(2),
+                "energy_reset_skips": np.zeros(2), "E_hs_max": np.asarray(e_hs, float)}
+
+    piston = _paper()
+    wall = _paper("boundary.left.type=wall")
+    assert energy_budget(piston) == pytest.approx(1800.0) and energy_budget(wall) == 0.0
+    assert list(_diagnostics(piston, out([10.0, 5000.0]), ("realization",))["energy_budget_exceeded"][1]) == [0, 1]
+    assert not _diagnostics(wall, out([10.0, 5000.0]), ("realization",))["energy_budget_exceeded"][1].any()
