@@ -272,7 +272,8 @@ def _totals(U, out, dx):
 # of its own to vectorise, so it loses nothing by being inlined.
 @njit(inline="always", **ALLOCATING)
 def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
-                   frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time,
+                   frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
+                   fail_cell, fail_time,
                    steps, skips, totals0, totals1, boundary_flux):
     """Advance the lane block of realizations b0..b0+n-1 (one SIMD lane each) through every output time.
 
@@ -442,7 +443,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
 
 @njit(**ALLOCATING)
 def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
-                    frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time,
+                    frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
+                    fail_cell, fail_time,
                     steps, skips, totals0, totals1, boundary_flux):
     """Advance realizations r0..r1-1 of ``U_all`` (NVAR, nx + 2 NG, R) from times[0] to times[-1].
 
@@ -458,17 +460,20 @@ def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
     """
     for b0 in range(r0, r1, LANES):
         _advance_block(U_all, b0, min(LANES, r1 - b0), times, prm, field_ids, T_ig, max_steps, frames,
-                       time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time, steps, skips,
+                       time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
+                       fail_cell, fail_time, steps, skips,
                        totals0, totals1, boundary_flux)
 
 
 @njit(cache=True, parallel=True)
 def _integrate_parallel(U, starts, times, prm, field_ids, T_ig, max_steps, frames, time_above,
-                        longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time, steps, skips,
+                        longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell,
+                        fail_time, steps, skips,
                         totals0, totals1, boundary_flux):
     for b in prange(starts.shape[0] - 1):
         integrate_block(U, starts[b], starts[b + 1], times, prm, field_ids, T_ig, max_steps, frames,
-                        time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell, fail_time, steps,
+                        time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
+                        fail_cell, fail_time, steps,
                         skips, totals0, totals1, boundary_flux)
 
 
@@ -523,7 +528,8 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         boundary_flux=np.zeros((len(TRACKED), 2, nr)),
     )
     args = (times, prm, field_ids, T_ig, max_steps, out["frames"], out["time_above"], out["longest_above"],
-            out["T_ps_max"], out["E_hs_max"], out["T_ps_int"], out["rate_int"], out["bed_time"], out["status"], out["fail_cell"], out["fail_time"], out["steps"],
+            out["T_ps_max"], out["E_hs_max"], out["T_ps_int"], out["rate_int"], out["bed_time"], out["status"],
+            out["fail_cell"], out["fail_time"], out["steps"],
             out["energy_reset_skips"], out["totals0"], out["totals1"], out["boundary_flux"])
     import numba
 
