@@ -341,7 +341,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             totals0[q, b0 + r] = tot[q, r]
     relax_all(Ua, Wa, smax, mask, st, fc, ft, t, sk, fcode, fcell, prm)
     fill_ghosts(Wa, prm)
-    state_divergence(Wa, div_h, F, S, WL, WR, HW, prm)
+    if prm.hotspot == 1:
+        state_divergence(Wa, div_h, F, S, WL, WR, HW, prm)
     hotspot_step(Wa, div_h, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint, btime,
                  hs, smax, beta_c, beta_ok, prm)  # dt = 0
     record_frame(frames, 0, field_ids, Wa, T_ps, st, prm, b0, n)
@@ -393,7 +394,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                   bflux, 1.0, F, S, WL, WR, HW, heat, dvs, fcode, fcell, smx, beta_c, beta_ok, prm)
             Ua, Ub = Ub, Ua
         # T_ps of the new state from that state's own compaction rate (hotspot_step)
-        state_divergence(Wa, div_h, F, S, WL, WR, HW, prm)
+        if prm.hotspot == 1:
+            state_divergence(Wa, div_h, F, S, WL, WR, HW, prm)
         hotspot_step(Wa, div_h, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint,
                      btime, hs, smax, beta_c, beta_ok, prm)
         for r in range(nl):

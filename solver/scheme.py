@@ -504,7 +504,8 @@ def state_divergence(W, div, F, S, WL, WR, HW, prm):
     (ghosts filled), into ``div`` (x, lanes): the compaction rate of that state (physics.md 5.2).
 
     The face velocities are those of the first stage of a step that starts from W (the same face states,
-    outer waves and contact, hence the same bits: S_M in the star region, the upwind u outside it), so
+    outer waves and contact, hence the same bits: S_M in the star region, the upwind u outside it), in
+    the cells where some lane has hot-spot heat (E_hs > 0), the only ones whose T_ps needs it (0 elsewhere), so
     the pore-surface temperature that uses them is a function of the state alone, not of the length of
     the step that produced it (integrate.hotspot_step).  F, S, WL, WR, HW are the scratch of ``stage``;
     only the face-velocity row F[F_USTAR] is written.
@@ -515,9 +516,28 @@ def state_divergence(W, div, F, S, WL, WR, HW, prm):
     inv_dx = 1.0 / prm.dx
     us = F[F_USTAR]
     sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
+    # only the cells where some lane has hot-spot heat (E_hs > 0) need their divergence (hotspot_step
+    # computes Rdot nowhere else): the faces of the range j_lo..j_hi of those cells, 0 elsewhere
+    j_lo = nx
+    j_hi = -1
+    w_eh = W[W_EHS]
+    for j in range(nx):
+        n_hot = 0
+        for r in range(nl):
+            n_hot += 1 if w_eh[j + NG, r] > 0.0 else 0
+        if n_hot > 0:
+            j_lo = j if j < j_lo else j_lo
+            j_hi = j
+    for j in range(nx):
+        for r in range(nl):
+            div[j, r] = 0.0
+    if j_hi < 0:
+        return
     if prm.order == 2:
-        _face_states(W, NG - 1, WL, WR, S, 1, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
-    for f in range(nx + 1):
+        # the half slopes of the cell left of the first face, into that face's "previous face" row (the
+        # slopes are local: the same bits as in a sweep over every face)
+        _face_states(W, j_lo + NG - 1, WL, WR, S, 1 - j_lo % 2, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
+    for f in range(j_lo, j_hi + 2):
         cur = f % 2
         _face_states(W, f + NG, WL, WR, S, cur, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
         fixed = False
@@ -534,7 +554,7 @@ def state_divergence(W, div, F, S, WL, WR, HW, prm):
             _, star, _ = hllc_upwind(lf, uL, uR, sl[r], sr[r], iv)
             # riemann.hllc_star_flux: u_face = S_M in the star region, the upwind velocity outside it
             us[f, r] = sm if star else (uL if lf else uR)
-    for j in range(nx):
+    for j in range(j_lo, j_hi + 1):
         for r in range(nl):
             div[j, r] = (us[j + 1, r] - us[j, r]) * inv_dx
 

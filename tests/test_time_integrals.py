@@ -133,3 +133,39 @@ def test_energy_budget_flag_needs_a_budget():
     assert energy_budget(piston) == pytest.approx(1800.0) and energy_budget(wall) == 0.0
     assert list(_diagnostics(piston, out([10.0, 5000.0]), ("realization",))["energy_budget_exceeded"][1]) == [0, 1]
     assert not _diagnostics(wall, out([10.0, 5000.0]), ("realization",))["energy_budget_exceeded"][1].any()
+
+
+def test_state_divergence_is_the_first_stage_divergence():
+    """T_ps uses scheme.state_divergence, the face-velocity divergence of the state itself: in every cell
+    with hot-spot heat it is the same bits as the divergence the first stage of the next step computes
+    from that state (scheme.stage), and 0 where no lane has heat."""
+    from pipeline.bench import paper_params, paper_state
+    from solver.scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
+    from solver.scheme import state_divergence
+
+    cells, nl = 48, 8
+    prm = paper_params(cells)
+    U0 = paper_state(prm, cells, nl, seed=4)
+    out = integrate(U0, np.array([0.0, 2.0e-6]), prm, [S.F_T_PS], np.array([600.0]))
+    assert (out["status"] == 0).all()
+    nxg = cells + 2 * S.NG
+    Un, Us, W = conserved_buffers(nxg, nl), conserved_buffers(nxg, nl), primitive_buffers(nxg, nl)
+    for k in range(S.NVAR):
+        Un[k][:] = out["U"][k]
+    z = lambda *shape: np.zeros(shape)  # noqa: E731
+    i64 = lambda: np.zeros(nl, dtype=np.int64)  # noqa: E731
+    mask, status = np.ones(nl, dtype=np.bool_), np.zeros(nl, dtype=np.int32)
+    smax = z(nl)
+    relax_all(Un, W, smax, mask, status, i64(), z(nl), z(nl), i64(), i64(), i64(), prm)
+    fill_ghosts(W, prm)
+    F, Sl, WL, WR, HW = face_buffers(cells, nl)
+    div = np.full((cells, nl), np.nan)
+    state_divergence(W, div, F, Sl, WL, WR, HW, prm)
+    d_stage = z(cells, nl)
+    stage(Un, Us, W, 0.0, np.full(nl, 1e-9), mask, z(nl), status, i64(), z(nl), smax, i64(), z(cells, nl), d_stage,
+          z(4, 2, nl), 0.5, F, Sl, WL, WR, HW, z(nl), z(nl), i64(), i64(), z(nl), z(cells, nl),
+          np.zeros(cells, dtype=np.int8), prm)
+    hot = (out["U"][S.EHS][S.NG:S.NG + cells] > 0).any(axis=1)
+    assert hot.any() and not hot.all() and (status == 0).all()
+    assert np.array_equal(div[hot], d_stage[hot]) and (d_stage[hot] < 0).any()
+    assert not div[~hot].any()
