@@ -31,8 +31,19 @@ FIELD_META = {
     "T_ps": ("K", "pore-surface (hot-spot) temperature"),
     "rate": ("s-1", "Arrhenius reaction rate"),
     "E_hs": ("J kg-1", "hot-spot heat per unit solid mass"),
+    "inflow_fraction": ("1", "fraction of material that entered through the piston face (passive tracer; "
+                             "bed material where < 0.5)"),
 }
+# the tracer of injected material is always saved: every statistic needs it (bed material only)
+ALWAYS_SAVED = ("inflow_fraction",)
+# exact quantities (per-step accumulators, per-realization diagnostics) are stored as float64 whatever
+# output.dtype says; output.dtype applies to the sampled frames only
+EXACT_VARS = ("time_above", "longest_above", "T_ps_max", "T_ps_time_integral", "rate_time_integral", "bed_time",
+              "alpha_s_initial")
 FIELD_CODE = {name: code for code, name in enumerate(S.FIELD_NAMES)}
+# CF flag_meanings of ``status``: one blank-separated word per value of state.STATUS_REASONS
+STATUS_WORDS = ("ok", "alpha_s_out_of_range", "inadmissible_pressure", "non_finite_state", "time_step_collapsed")
+assert len(STATUS_WORDS) == len(S.STATUS_REASONS)
 
 
 class NumericalFailure(RuntimeError):
@@ -135,13 +146,18 @@ def _injected(label) -> bool:
     return label in {s.strip() for s in os.environ.get(INJECT_ENV, "").split(",") if s.strip()}
 
 
+def saved_fields(cfg):
+    """output.fields plus the fields every product needs (ALWAYS_SAVED), in that order."""
+    return tuple(cfg.output.fields) + tuple(f for f in ALWAYS_SAVED if f not in cfg.output.fields)
+
+
 def _run(cfg, alpha_s, threads=1, labels=None):
     prm = solver_params(cfg)
     U = initial_state(cfg, prm, alpha_s)
     for k, label in enumerate(labels or []):
         if _injected(label):
             U[S.A_S, S.NG + cfg.grid.cells // 2, k] = 1.5  # alpha_s outside (0, 1): the solver must stop it
-    field_ids = [FIELD_CODE[f] for f in cfg.output.fields]
+    field_ids = [FIELD_CODE[f] for f in saved_fields(cfg)]
     t0 = _time.perf_counter()
     out = integrate(U, output_times(cfg), prm, field_ids, np.asarray(cfg.analysis.T_ig, float), threads=threads)
     out["wall_time"] = _time.perf_counter() - t0
@@ -173,7 +189,7 @@ def _diagnostics(cfg, out, dims):
     v = {
         "status": (dims, out["status"], {"long_name": "realization status", "units": "1",
                                          "flag_values": np.arange(len(S.STATUS_REASONS), dtype=np.int32),
-                                         "flag_meanings": reasons}),
+                                         "flag_meanings": " ".join(STATUS_WORDS), "comment": reasons}),
         "fail_cell": (dims, out["fail_cell"], {"long_name": "cell index of the failure (-1 if none)", "units": "1"}),
         "fail_time": (dims, out["fail_time"], {"long_name": "time of the failure (NaN if none)", "units": "s"}),
         "steps": (dims, out["steps"], {"long_name": "time steps taken", "units": "1"}),
@@ -188,9 +204,13 @@ def _diagnostics(cfg, out, dims):
                                                                           "balance", "units": "1"}),
         "E_hs_max": (dims, out["E_hs_max"], {"long_name": "largest hot-spot heat per unit solid mass",
                                              "units": "J kg-1"}),
-        "energy_budget_exceeded": (dims, (out["E_hs_max"] > budget).astype(np.int8),
+        # no budget (no piston): nothing to exceed, the diagnostic does not apply
+        "energy_budget_exceeded": (dims, ((out["E_hs_max"] > budget) & (budget > 0)).astype(np.int8),
                                    {"long_name": "E_hs exceeded the shock's internal-energy budget u_p^2/2",
-                                    "units": "1", "energy_budget": budget}),
+                                    "units": "1", "energy_budget": budget,
+                                    "flag_values": np.array([0, 1], dtype=np.int8),
+                                    "flag_meanings": "within_budget budget_exceeded",
+                                    "comment": "always 0 when the budget is 0 (no piston)"}),
     }
     return v
 
@@ -198,15 +218,33 @@ def _diagnostics(cfg, out, dims):
 def _result_vars(cfg, out):
     """Labelled fields, exact accumulators and diagnostics of a batch, dims led by ``realization``."""
     data = {}
-    for q, name in enumerate(cfg.output.fields):
+    for q, name in enumerate(saved_fields(cfg)):
         units, long = FIELD_META[name]
         data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
-                      {"units": units, "long_name": long})
+                      {"units": units, "long_name": long,
+                       "comment": "sampled at the output times (time.output_interval), not averaged"})
+    bed = "; bed material only (inflow_fraction < 0.5 at the end of the step)"
+    step_rule = "sum over every time step of dt times the step's end value" + bed
     data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
-                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)"})
+                          {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)" + bed,
+                           "cell_methods": "time: sum"})
     data["longest_above"] = (("realization", "x", "T_ig"), np.transpose(out["longest_above"], (2, 1, 0)),
-                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"})
-    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T, {"units": "K", "long_name": "maximum of T_ps over all steps"})
+                             {"units": "s", "long_name": "longest contiguous time with T_ps > T_ig (exact per step)"
+                              + bed, "cell_methods": "time: maximum"})
+    data["T_ps_max"] = (("realization", "x"), out["T_ps_max"].T,
+                        {"units": "K", "long_name": "maximum of T_ps over all steps" + bed, "cell_methods": "time: maximum"})
+    data["T_ps_time_integral"] = (("realization", "x"), out["T_ps_int"].T,
+                                  {"units": "K s", "long_name": "time integral of T_ps (exact per step)",
+                                   "comment": step_rule, "cell_methods": "time: sum"})
+    data["rate_time_integral"] = (("realization", "x"), out["rate_int"].T,
+                                  {"units": "1", "long_name": "time integral of the reaction rate (exact per step)",
+                                   "comment": "integral of Rdot dt in the cell: the reaction progress (expected "
+                                              "number of Arrhenius events per reacting unit) without depletion; "
+                                              + step_rule, "cell_methods": "time: sum"})
+    data["bed_time"] = (("realization", "x"), out["bed_time"].T,
+                        {"units": "s", "long_name": "time the cell held bed material (inflow_fraction < 0.5)",
+                         "comment": "sum of dt over the steps that end with bed material in the cell",
+                         "cell_methods": "time: sum"})
     data.update(_diagnostics(cfg, out, ("realization",)))
     return data
 
@@ -229,8 +267,8 @@ def deterministic_dataset(cfg, alpha_s=None, title="hotspots simulation", extra_
 
 def _coords(x, t, T_ig):
     return {
-        "x": ("x", x, {"units": "m", "long_name": "cell centre", "axis": "X"}),
-        "t": ("t", t, {"units": "s", "long_name": "time", "axis": "T"}),
+        "x": ("x", x, {"units": "m", "long_name": "cell centre"}),
+        "t": ("t", t, {"units": "s", "long_name": "time"}),
         "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold temperature"}),
     }
 
@@ -303,10 +341,12 @@ def write_netcdf(ds: xr.Dataset, path, dtype="float32") -> None:
     for name, var in ds.data_vars.items():
         e = {"zlib": True, "complevel": 1, "shuffle": True}
         if var.dtype.kind == "f":
-            e["dtype"] = dtype if var.ndim >= 2 else "float64"
+            e["dtype"] = dtype if (var.ndim >= 2 and name not in EXACT_VARS) else "float64"
             if "realization" in var.dims and var.ndim >= 2:
                 e["chunksizes"] = tuple(1 if d == "realization" else ds.sizes[d] for d in var.dims)
         enc[name] = e
+    for name in ds.coords:  # CF 2.5.1: coordinate variables carry no _FillValue
+        enc[name] = {"_FillValue": None}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
