@@ -2,6 +2,7 @@
 # initial state, Kapila flow (F0), MUSCL + SSP-RK2, 200 cells, configuration-energy amplitude A = 3.0e4 J/kg.
 # NOT energy-consistent: the hot-spot model deposits more heat than the shock delivers (flagged in outputs).
 # Units SI.  `hotspots check-config configs/paper.yaml` prints every resolved key.
+# This file IS the built-in default (pipeline.config.DEFAULTS reads it): every other study overlays it key by key.
 study: paper                  # outputs under results/paper/
 preset: paper                 # recorded in every output
 model:
@@ -16,7 +17,8 @@ materials:                    # stiffened gas: p = (gamma-1) rho e - gamma p_inf
 configuration_energy: {A: 3.0e4, m: 1.01, n: 1.4, alpha_s0: 0.5}  # B_s(alpha_s), J/kg (physics.md 3)
 grid: {length: 0.016, cells: 200}                                # 1.6 cm bed, dx = 80 um
 time: {t_end: 34.0e-6, output_interval: 0.2e-6}                  # saved frames; accumulators are exact per step
-initial: {type: uniform, alpha_s: 0.8, p: 1.0e5, u: 0.0}         # alpha_s replaced by the random field below
+initial: {type: uniform, alpha_s: 0.8, p: 1.0e5, u: 0.0, rho_s: null, rho_g: null}  # alpha_s: replaced by the random
+                              # field below; rho_s, rho_g: null = materials.<phase>.rho
 boundary:
   left:  {type: piston, velocity: 60.0}                          # m/s
   right: {type: wall}

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import itertools
 import math
 import numbers
 import os
@@ -86,62 +87,23 @@ __all__ = [
 # Defaults: design.md section 3 (the paper study) plus the extension keys.
 # ----------------------------------------------------------------------------------------------------
 
-#: The default configuration (the ``paper`` study of design.md section 3 and physics.md section 11) as a
-#: nested dict of plain YAML values.  Treat it as read-only; the loader always works on a deep copy.
-DEFAULTS: dict[str, Any] = {
-    "study": "paper",
-    "preset": "paper",
-    "model": {
-        "flow": "kapila",
-        "order": 2,
-        "limiter": "minmod",
-        "cfl": 0.5,
-        "star_state": "isentrope",  # extension: isentrope | hugoniot (physics.md 4.2 option)
-    },
-    "materials": {
-        "solid": {"gamma": 5.5, "p_inf": 3.1139e9, "cv": 1212.1, "rho": 1903.0},
-        "gas": {"gamma": 1.4, "p_inf": 0.0, "cv": 718.0, "rho": 1.1606},
-    },
-    "configuration_energy": {"A": 3.0e4, "m": 1.01, "n": 1.4, "alpha_s0": 0.5},
-    "grid": {"length": 0.016, "cells": 200},
-    "time": {"t_end": 34.0e-6, "output_interval": 0.1e-6},
-    "initial": {
-        "type": "uniform",
-        "alpha_s": 0.8,
-        "p": 1.0e5,
-        "u": 0.0,
-        "rho_s": None,  # extension: null = materials.solid.rho
-        "rho_g": None,  # extension: null = materials.gas.rho
-    },
-    "boundary": {
-        "left": {"type": "piston", "velocity": 60.0},
-        "right": {"type": "wall"},
-    },
-    "hotspot": {
-        "conductivity": 0.4538,
-        "profile_exponent": 5,
-        "pore_radius": 7.0e-6,
-        "energy_budget": "auto",  # extension: auto = u_p^2/2 of the left piston, or a float in J/kg
-    },
-    "reaction": {"Z": 5.0e19, "T_activation": 2.65e4, "prefactor": "gas_mass_fraction"},
-    "porosity": {
-        "mean": 0.8,
-        "sigma": [0.01, 0.02, 0.03, 0.04, 0.05],
-        "field": {"type": "white_noise"},
-        "bounds": [0.55, 0.99],
-    },
-    "monte_carlo": {
-        "realizations": 600,
-        "chunk_size": 50,
-        "seed": 20190624,
-        "max_failed_fraction": 0.05,  # extension
-    },
-    "analysis": {
-        "T_ig": [600.0, 650.0, 700.0, 750.0],
-        "probe": {"x": "auto", "t": 20.2e-6, "follow_front": True},
-    },
-    "output": {"fields": ["alpha_s", "p", "u", "T_ps", "rate"], "dtype": "float32"},
-}
+#: The default configuration: ``configs/paper.yaml`` (the paper study, physics.md section 11) read once at
+#: import, as a nested dict of plain YAML values.  That file *is* the defaults; there is no second copy
+#: here, so "paper" means one thing.  Treat it as read-only; the loader always works on a deep copy.
+DEFAULTS_FILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "configs", "paper.yaml")
+
+
+def _load_defaults() -> dict[str, Any]:
+    try:
+        with open(DEFAULTS_FILE, encoding="utf-8-sig") as fh:
+            data = yaml_load(fh.read())
+    except OSError as exc:  # pragma: no cover - an install without the repository's configs/
+        raise ImportError(f"{DEFAULTS_FILE}: cannot read the default study (install with pip install -e .): "
+                          f"{exc.strerror}") from None
+    if not isinstance(data, dict):  # pragma: no cover
+        raise ImportError(f"{DEFAULTS_FILE}: expected a mapping of config keys")
+    return data
+
 
 # Allowed values of the enumerated keys.
 FLOWS = ("kapila", "kapila_configuration", "finite_rate")
@@ -186,7 +148,14 @@ _SCHEMA: dict[str, Any] = {
     "monte_carlo": dict.fromkeys(("realizations", "chunk_size", "seed", "max_failed_fraction")),
     "analysis": {"T_ig": None, "probe": dict.fromkeys(("x", "t", "follow_front"))},
     "output": dict.fromkeys(("fields", "dtype")),
+    "sweep": None,  # {key.path: [values], mode: product | zip}; checked by _check_sweep
 }
+
+SWEEP_MODES = ("product", "zip")
+#: Key paths a sweep may not vary: the output directory, and sigma (always the inner sweep).
+_UNSWEEPABLE = {"study": "it names the output directory",
+                "porosity.sigma": "sigma is always the inner sweep; list it in porosity.sigma",
+                "sweep": "a sweep cannot sweep itself"}
 
 # Blocks whose ``type`` selects which other keys matter: a file block with a different type replaces the
 # default block instead of being merged into it.
@@ -708,6 +677,33 @@ class Output:
 
 
 @dataclass(frozen=True)
+class Sweep:
+    """A parameter study over config keys: ``keys`` (dotted key paths), ``values`` (per key, the resolved
+    values, distinct) and ``mode``: ``product`` (every combination, the first key varying slowest) or
+    ``zip`` (the i-th values of every key together; equal lengths).  sigma stays the inner sweep of
+    every point."""
+
+    mode: str
+    keys: tuple[str, ...]
+    values: tuple[tuple[Any, ...], ...]
+
+    def points(self) -> list[tuple[tuple[str, Any], ...]]:
+        """((key, value), ...) of every point in sweep order."""
+        if self.mode == "zip":
+            combos = list(zip(*self.values))
+        else:
+            combos = list(itertools.product(*self.values))
+        return [tuple(zip(self.keys, combo)) for combo in combos]
+
+    def shape(self) -> tuple[int, ...]:
+        """Points per key in product mode, (number of points,) in zip mode."""
+        return (len(self.values[0]),) if self.mode == "zip" else tuple(len(v) for v in self.values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"mode": self.mode, **{k: list(v) for k, v in zip(self.keys, self.values)}}
+
+
+@dataclass(frozen=True)
 class Config:
     """A validated, resolved configuration (defaults + file + overrides).  Immutable and comparable.
 
@@ -729,6 +725,7 @@ class Config:
     monte_carlo: MonteCarlo
     analysis: Analysis
     output: Output
+    sweep: Sweep | None = None
 
     @property
     def dx(self) -> float:
@@ -778,7 +775,24 @@ class Config:
             "monte_carlo": self.monte_carlo.to_dict(),
             "analysis": self.analysis.to_dict(),
             "output": self.output.to_dict(),
+            **({} if self.sweep is None else {"sweep": self.sweep.to_dict()}),
         }
+
+    def points(self) -> list[Config]:
+        """The resolved config of every sweep point (sweep order: the first key varies slowest), without
+        the sweep block; ``[self]`` when there is no sweep."""
+        if self.sweep is None:
+            return [self]
+        base = self.to_dict()
+        del base["sweep"]
+        out = []
+        for point in self.sweep.points():
+            ck = _Checker()
+            d = base
+            for key, value in point:
+                d = _apply_path(ck, d, tuple(key.split(".")), value, "", key)
+            out.append(_validate_or_raise(ck, d))
+        return out
 
     def to_yaml(self) -> str:
         """The resolved configuration as YAML; ``load_config`` of this text gives an equal Config."""
@@ -832,6 +846,9 @@ _Dumper.yaml_implicit_resolvers = _Loader.yaml_implicit_resolvers
 def yaml_load(text: str) -> Any:
     """Parse YAML text with the config loader (safe; YAML 1.2 floats).  Raises yaml/other errors as is."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - _Loader is a SafeLoader
+
+
+DEFAULTS: dict[str, Any] = _load_defaults()
 
 
 def _yaml_problem(exc: BaseException, text: str) -> str:
@@ -950,7 +967,17 @@ def _apply_override(ck: _Checker, data: dict, text: Any) -> dict:
     except ConfigError as exc:
         ck.errors.extend(exc.errors)
         return data
-    suffix = f" in override {_show(text)}"
+    if keys[0] == "sweep" and len(keys) > 1:  # sweep.<key.path>=[values] adds or replaces one swept key
+        out = dict(data)
+        sweep = out.get("sweep")
+        out["sweep"] = {**(sweep if isinstance(sweep, Mapping) else {}), ".".join(keys[1:]): value}
+        return out
+    return _apply_path(ck, data, keys, value, f" in override {_show(text)}", _show(text))
+
+
+def _apply_path(ck: _Checker, data: dict, keys: tuple[str, ...], value: Any, suffix: str, label: str) -> dict:
+    """``data`` with the key path ``keys`` set to ``value`` (copy-on-write; a mapping merges)."""
+    text = label
     schema: Any = _SCHEMA
     for i, key in enumerate(keys):
         here = ".".join(keys[:i])
@@ -972,7 +999,7 @@ def _apply_override(ck: _Checker, data: dict, text: Any) -> dict:
         elif isinstance(nxt, Mapping):
             nxt = dict(nxt)
         else:
-            ck.err(".".join(keys[: i + 1]), f"a mapping (to apply override {_show(text)})", nxt)
+            ck.err(".".join(keys[: i + 1]), f"a mapping (to apply override {text})", nxt)
             return data
         cur[key] = nxt
         cur = nxt
@@ -1330,13 +1357,130 @@ def _validate(ck: _Checker, d: Mapping) -> Config | None:
     output = _check_output(ck, d.get("output", _MISSING))
     if ck.errors:
         return None
+    sweep = None
+    if d.get("sweep") is not None:
+        sweep = _check_sweep(ck, d)
+        if sweep is None:
+            return None
     parts = (study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
              reaction, porosity, monte_carlo, analysis, output)
     if any(part is None for part in parts):  # pragma: no cover - every None path records an error
         ck.errors.append("<config>: expected a valid configuration, got an invalid block")
         return None
     return Config(study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
-                  reaction, None if porosity is _MISSING else porosity, monte_carlo, analysis, output)
+                  reaction, None if porosity is _MISSING else porosity, monte_carlo, analysis, output, sweep)
+
+
+def _leaf(keys: tuple[str, ...]) -> tuple[bool, str | None]:
+    """(is a leaf key path of the contract, error text or None)."""
+    schema: Any = _SCHEMA
+    for i, key in enumerate(keys):
+        if not isinstance(schema, dict):
+            return False, f"unknown key ({'.'.join(keys[:i])} is a value, not a block)"
+        if key not in schema:
+            close = difflib.get_close_matches(key, list(schema), n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]!r}?" if close else "valid keys: " + ", ".join(schema)
+            where = ".".join(keys[:i])
+            return False, f"unknown key {key!r}{' in ' + where if where else ''} ({hint})"
+        schema = schema[key]
+    if isinstance(schema, dict):
+        return False, "expected a key path to a value, got a block (sweep one of its keys: " + ", ".join(schema) + ")"
+    return True, None
+
+
+def _relabel(errors: list[str], key: str, label: str) -> list[str]:
+    """Errors of a config with one swept value: '<key>: msg' -> '<label>: msg', others '<label>: <line>'."""
+    out = []
+    for line in errors:
+        if line.startswith(key + ": "):
+            out.append(f"{label}: {line[len(key) + 2:]}")
+        else:
+            out.append(f"{label}: {line}")
+    return out
+
+
+def _check_sweep(ck: _Checker, d: Mapping) -> Sweep | None:
+    """The ``sweep`` block: key paths to lists of values, each value checked by its own key's rules."""
+    raw = d["sweep"]
+    if not isinstance(raw, Mapping) or not raw:
+        ck.err("sweep", "a mapping of config key paths to lists of values (and optionally mode: product | zip)",
+               raw)
+        return None
+    base = {k: v for k, v in d.items() if k != "sweep"}
+    mode = raw.get("mode", "product")
+    if not (isinstance(mode, str) and mode in SWEEP_MODES):
+        ck.err("sweep.mode", "one of " + ", ".join(repr(m) for m in SWEEP_MODES), mode)
+    keys, resolved = [], []
+    for key, values in raw.items():
+        if key == "mode":
+            continue
+        label = f"sweep.{_key_text(key)}"
+        if not isinstance(key, str):
+            ck.errors.append(f"{label}: expected a dotted config key path, got {_show(key)}")
+            continue
+        path = tuple(part.strip() for part in key.split("."))
+        key = ".".join(path)
+        if key in _UNSWEEPABLE or path[0] in _UNSWEEPABLE:
+            ck.errors.append(f"{label}: cannot be swept ({_UNSWEEPABLE.get(key) or _UNSWEEPABLE[path[0]]})")
+            continue
+        ok, problem = _leaf(path)
+        if not ok:
+            ck.errors.append(f"{label}: {problem}")
+            continue
+        if not isinstance(values, (list, tuple)) or not values:
+            ck.err(label, "a non-empty list of values", values)
+            continue
+        out: list[Any] = []
+        for i, value in enumerate(values):
+            here = f"{label}[{i}]"
+            if isinstance(value, (list, tuple, Mapping)) or value is None:
+                ck.err(here, "a single value (number, string or true/false)", value)
+                continue
+            sub = _Checker()
+            cfg = _validate(sub, _apply_path(sub, base, path, value, "", key))
+            if sub.errors or cfg is None:
+                ck.errors.extend(_relabel(sub.errors, key, here))
+                continue
+            got = _lookup(cfg.to_dict(), path)
+            if got in out:
+                ck.err(here, f"values distinct from the others in {label}", value, " (a duplicate)")
+                continue
+            out.append(got)
+        if len(out) == len(values):
+            keys.append(key)
+            resolved.append(tuple(out))
+    if ck.errors:
+        return None
+    if not keys:
+        ck.err("sweep", "at least one key path with a list of values", raw)
+        return None
+    if mode == "zip" and len({len(v) for v in resolved}) > 1:
+        lengths = ", ".join(f"{k}: {len(v)}" for k, v in zip(keys, resolved))
+        ck.errors.append(f"sweep: expected lists of equal length in zip mode, got {lengths}")
+        return None
+    sweep = Sweep(mode, tuple(keys), tuple(resolved))
+    for n, point in enumerate(sweep.points()):  # combinations can fail where single values do not
+        sub = _Checker()
+        dd = base
+        for key, value in point:
+            dd = _apply_path(sub, dd, tuple(key.split(".")), value, "", key)
+        if _validate(sub, dd) is None or sub.errors:
+            where = ", ".join(f"{k}={_show(v)}" for k, v in point)
+            ck.errors.extend(f"sweep: point {n} ({where}): {line}" for line in sub.errors)
+    return None if ck.errors else sweep
+
+
+def _lookup(d: Mapping, path: tuple[str, ...]) -> Any:
+    for key in path:
+        d = d[key]
+    return d
+
+
+def _validate_or_raise(ck: _Checker, d: Mapping) -> Config:
+    cfg = _validate(ck, d)
+    if ck.errors or cfg is None:
+        raise ConfigError(ck.errors)
+    return cfg
 
 
 # ----------------------------------------------------------------------------------------------------

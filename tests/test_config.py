@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -74,6 +75,7 @@ EXTENSIONS = {
     ("initial", "rho_g"): None,
     ("hotspot", "energy_budget"): "auto",
 }
+PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
 
 RIEMANN = {
     "type": "riemann",
@@ -112,10 +114,29 @@ def assert_error(errors, key_path, *fragments):
 # --------------------------------------------------------------------------------------------------
 
 
+#: Where configs/paper.yaml (the built-in defaults) differs from design.md's example: fewer, larger chunk
+#: jobs, half the saved frames, no saved velocity field.
+PAPER_VS_DESIGN = {
+    ("monte_carlo", "chunk_size"): 150,
+    ("time", "output_interval"): 0.2e-6,
+    ("output", "fields"): ["alpha_s", "p", "T_ps", "rate"],
+}
+
+
+def test_defaults_are_configs_paper_yaml():
+    """One 'paper': the built-in defaults are read from configs/paper.yaml, and that file is complete."""
+    paper = yaml_load(PAPER.read_text())
+    assert DEFAULTS == paper
+    assert load_config(PAPER).to_dict() == paper == default_config().to_dict()
+
+
 def test_defaults_equal_design_yaml_plus_extensions():
     expected = yaml_load(DESIGN_YAML)
     for (block, key), value in EXTENSIONS.items():
         assert key not in expected[block]
+        expected[block][key] = value
+    for (block, key), value in PAPER_VS_DESIGN.items():
+        assert expected[block][key] != value
         expected[block][key] = value
     assert DEFAULTS == expected
     # same types too (floats stay floats, ints stay ints), so the YAML reads like the design text
@@ -132,9 +153,9 @@ def test_loader_reads_exponent_floats_without_dot_or_sign():
 def test_design_yaml_file_gives_default_config(tmp_path):
     path = tmp_path / "paper.yaml"
     path.write_text(DESIGN_YAML)
-    cfg = load_config(path)
+    cfg = load_config(path, [f"{'.'.join(k)}={v}" for k, v in PAPER_VS_DESIGN.items()])
     assert cfg == default_config() == config_from_dict({})
-    assert load_config(str(path)) == cfg
+    assert load_config(str(path), [f"{'.'.join(k)}={v}" for k, v in PAPER_VS_DESIGN.items()]) == cfg
 
 
 def test_default_config_values():
@@ -157,11 +178,11 @@ def test_default_config_values():
     assert cfg.porosity.bounds == (0.55, 0.99)
     assert cfg.porosity.field.type == "white_noise" and cfg.porosity.field.correlation_length is None
     assert cfg.monte_carlo.seed == 20190624 and cfg.monte_carlo.max_failed_fraction == 0.05
-    assert cfg.n_chunks() == 12
-    assert cfg.chunk_realizations(11) == range(550, 600)
+    assert cfg.n_chunks() == 4
+    assert cfg.chunk_realizations(3) == range(450, 600)
     assert cfg.analysis.T_ig == (600.0, 650.0, 700.0, 750.0)
     assert cfg.analysis.probe.x == "auto" and cfg.analysis.probe.follow_front is True
-    assert cfg.output.fields == ("alpha_s", "p", "u", "T_ps", "rate")
+    assert cfg.output.fields == ("alpha_s", "p", "T_ps", "rate")
     assert cfg.output.dtype == "float32"
     assert cfg.to_dict() == DEFAULTS
 
