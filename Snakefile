@@ -1,19 +1,25 @@
-# hotspots workflow: sigma sweep x realization chunks -> per-sigma products -> summary -> figures.
+# hotspots workflow: [sweep points x] sigma sweep x realization chunks -> per-sigma products -> summary -> figures.
 # Wiring only; every rule calls a `hotspots` verb.  Default study: configs/paper.yaml.
 #   snakemake --cores 2                                   # the paper study
 #   snakemake --cores 2 --configfile configs/quick.yaml   # another study
 #   snakemake --cores 2 --config 'set=["grid.cells=400"]' # dotted overrides, like `hotspots -s`
+#   snakemake --workflow-profile profiles/slurm           # on a SLURM cluster (README)
+# Each rule reads its stage file <dir>/stages/<stage>.yaml, rewritten only when the config part or the code
+# the stage uses changes (pipeline/workflow.py), so reruns follow what changed.
 import os
+import re
 
-from pipeline.workflow import FIGURES, resolve
+from pipeline.workflow import FIGURES, SWEEP_FIGURES, plan
 
-CFG, CONFIG = resolve(config)
-OUT = f"results/{CFG.study}"
-SIGMAS = range(len(CFG.porosity.sigma))
-CHUNKS = range(CFG.n_chunks())
-
-
+P = plan(config)
+OUT = P.out
 ENV = "pipeline/envs/hotspots.yaml"
+
+
+wildcard_constraints:
+    pdir="|".join(re.escape(d) for d in P.point_dirs),
+    s=r"\d+",
+    c=r"\d+",
 
 
 report: "pipeline/report/workflow.rst"
@@ -21,18 +27,20 @@ report: "pipeline/report/workflow.rst"
 
 rule all:
     input:
-        f"{OUT}/products/summary.nc",
-        expand(f"{OUT}/figures/{{name}}", name=FIGURES),
+        P.targets(),
 
 
 rule warmup:
     input:
-        CONFIG,
+        "{pdir}/stages/chunk.yaml",
     output:
-        f"{OUT}/.numba_warm",
+        "{pdir}/.numba_warm",
     log:
-        f"{OUT}/logs/warmup.log",
+        "{pdir}/logs/warmup.log",
     threads: 2
+    resources:
+        mem_mb=lambda w: P.chunk_mem_mb(w.pdir),
+        runtime=15,
     conda:
         ENV
     shell:
@@ -41,15 +49,18 @@ rule warmup:
 
 rule chunk:
     input:
-        config=CONFIG,
-        warm=f"{OUT}/.numba_warm",
+        config="{pdir}/stages/chunk.yaml",
+        warm="{pdir}/.numba_warm",
     output:
-        f"{OUT}/sigma_{{s}}/chunk_{{c}}.nc",
+        "{pdir}/sigma_{s}/chunk_{c}.nc",
     log:
-        f"{OUT}/logs/chunk_s{{s}}_c{{c}}.log",
+        "{pdir}/logs/chunk_s{s}_c{c}.log",
     benchmark:
-        f"{OUT}/benchmarks/chunk_s{{s}}_c{{c}}.tsv"
+        "{pdir}/benchmarks/chunk_s{s}_c{c}.tsv"
     threads: 1
+    resources:
+        mem_mb=lambda w: P.chunk_mem_mb(w.pdir),
+        runtime=lambda w: P.chunk_runtime_min(w.pdir),
     conda:
         ENV
     shell:
@@ -59,14 +70,17 @@ rule chunk:
 
 rule reduce:
     input:
-        config=CONFIG,
-        chunks=lambda w: expand(f"{OUT}/sigma_{w.s}/chunk_{{c}}.nc", c=CHUNKS),
+        config="{pdir}/stages/reduce.yaml",
+        chunks=lambda w: P.chunk_files(w.pdir, w.s),
     output:
-        f"{OUT}/products/sigma_{{s}}.nc",
+        "{pdir}/products/sigma_{s}.nc",
     log:
-        f"{OUT}/logs/reduce_s{{s}}.log",
+        "{pdir}/logs/reduce_s{s}.log",
     benchmark:
-        f"{OUT}/benchmarks/reduce_s{{s}}.tsv"
+        "{pdir}/benchmarks/reduce_s{s}.tsv"
+    resources:
+        mem_mb=2000,
+        runtime=30,
     conda:
         ENV
     shell:
@@ -75,12 +89,15 @@ rule reduce:
 
 rule summarize:
     input:
-        config=CONFIG,
-        products=expand(f"{OUT}/products/sigma_{{s}}.nc", s=SIGMAS),
+        config="{pdir}/stages/summarize.yaml",
+        products=lambda w: P.product_files(w.pdir),
     output:
-        f"{OUT}/products/summary.nc",
+        "{pdir}/products/summary.nc",
     log:
-        f"{OUT}/logs/summarize.log",
+        "{pdir}/logs/summarize.log",
+    resources:
+        mem_mb=1000,
+        runtime=10,
     conda:
         ENV
     shell:
@@ -89,16 +106,57 @@ rule summarize:
 
 rule figures:
     input:
-        config=CONFIG,
-        summary=f"{OUT}/products/summary.nc",
-        products=expand(f"{OUT}/products/sigma_{{s}}.nc", s=SIGMAS),
+        config="{pdir}/stages/figures.yaml",
+        summary="{pdir}/products/summary.nc",
+        products=lambda w: P.product_files(w.pdir),
     output:
-        [report(f"{OUT}/figures/{name}", category="Figures", caption="pipeline/report/figure.rst") for name in FIGURES],
+        [report(f"{{pdir}}/figures/{name}", category="Figures", caption="pipeline/report/figure.rst") for name in FIGURES],
     log:
-        f"{OUT}/logs/figures.log",
+        "{pdir}/logs/figures.log",
     params:
         out_dir=lambda w, output: os.path.dirname(output[0]),
+    resources:
+        mem_mb=1000,
+        runtime=10,
     conda:
         ENV
     shell:
         "hotspots figures {input.config} --out-dir {params.out_dir} --summary {input.summary} {input.products} 2> {log}"
+
+
+if P.sweep is not None:
+
+    rule summarize_sweep:
+        input:
+            config=f"{OUT}/stages/summarize.yaml",
+            summaries=P.point_summaries(),
+        output:
+            f"{OUT}/products/summary.nc",
+        log:
+            f"{OUT}/logs/summarize_sweep.log",
+        resources:
+            mem_mb=1000,
+            runtime=10,
+        conda:
+            ENV
+        shell:
+            "hotspots summarize {input.config} -o {output} {input.summaries} 2> {log}"
+
+    rule figures_sweep:
+        input:
+            config=f"{OUT}/stages/figures.yaml",
+            summary=f"{OUT}/products/summary.nc",
+            points=P.point_summaries(),
+        output:
+            [report(f"{OUT}/figures/{name}", category="Sweep", caption="pipeline/report/figure.rst") for name in SWEEP_FIGURES],
+        log:
+            f"{OUT}/logs/figures_sweep.log",
+        params:
+            out_dir=f"{OUT}/figures",
+        resources:
+            mem_mb=1000,
+            runtime=10,
+        conda:
+            ENV
+        shell:
+            "hotspots figures {input.config} --out-dir {params.out_dir} --summary {input.summary} {input.points} 2> {log}"

@@ -50,7 +50,7 @@ def _parser():
                                  "(Kapila five-equation model, pore-surface temperature, Monte Carlo).")
     sub = ap.add_subparsers(dest="verb", required=True)
 
-    p = sub.add_parser("check-config", help="validate a config and print the resolved YAML")
+    p = sub.add_parser("check-config", help="validate a config, print the resolved YAML and (on stderr) the cost")
     _add_config(p)
 
     p = sub.add_parser("simulate", help="one run written as (x, t) NetCDF")
@@ -82,7 +82,7 @@ def _parser():
     _add_config(p)
     p.add_argument("--out-dir", required=True)
     p.add_argument("--summary", required=True, help="summary NetCDF from `hotspots summarize`")
-    p.add_argument("products", nargs="+", help="per-sigma product files")
+    p.add_argument("products", nargs="+", help="per-sigma product files (for a sweep: the points' summaries)")
 
     p = sub.add_parser("warmup", help="compile the Numba kernels once (the workflow runs it before the fan-out)")
     _add_config(p)
@@ -166,8 +166,25 @@ def _dispatch(args, cfg):
     from .simulate import NumericalFailure
 
     if args.verb == "check-config":
+        from .cost import estimate_study
+
+        est = estimate_study(cfg)
+        refusal = est.too_big()
+        if refusal:
+            raise BadInput(refusal)
         sys.stdout.write(cfg.to_yaml())
+        for line in est.lines():
+            _progress(line)
         return 0
+    if args.verb in ("simulate", "run-chunk", "warmup", "reduce") and cfg.sweep is not None:
+        raise BadInput(f"sweep: `hotspots {args.verb}` runs one point of a sweep; give it that point's config "
+                       f"(results/<study>/point_<n>/config.yaml, written by the workflow)")
+    if args.verb in ("simulate", "run-chunk"):
+        from .cost import estimate_study
+
+        refusal = estimate_study(cfg).too_big()  # before anything is allocated
+        if refusal:
+            raise BadInput(refusal)
     if args.verb in ("simulate", "run-chunk", "warmup"):
         from .simulate import solver_params
 
@@ -239,15 +256,23 @@ def _dispatch(args, cfg):
         _check_output(args.output)
         return reduce_sigma(cfg, args.sigma_index, args.chunks, args.output)
     if args.verb == "summarize":
-        from .reduce import summarize
-
         _check_inputs(args.products)
         _check_output(args.output)
+        if cfg.sweep is not None:
+            from .sweep import summarize_sweep
+
+            return summarize_sweep(cfg, args.products, args.output)
+        from .reduce import summarize
+
         return summarize(cfg, args.products, args.output)
     if args.verb == "figures":
+        _check_inputs(list(args.products) + [args.summary])
+        if cfg.sweep is not None:
+            from .sweep import sweep_figures
+
+            return sweep_figures(cfg, args.summary, args.out_dir)
         from .figures import make_figures
 
-        _check_inputs(list(args.products) + [args.summary])
         return make_figures(cfg, args.summary, args.products, args.out_dir)
     raise BadInput(f"unknown verb {args.verb}")
 

@@ -1,22 +1,70 @@
 """Glue between Snakemake's ``config`` dict and the hotspots config contract (used by the Snakefile).
 
 Snakemake parses ``--configfile`` with YAML 1.1 rules, which read ``1.0e5`` as a string; the numbers are
-restored here.  ``--config set='["grid.cells=400"]'`` applies dotted overrides like ``hotspots -s``.
-The resolved config is written once per study to ``results/<study>/config.yaml`` (only when its content
-changes, so a rerun does not invalidate finished chunks) and every rule passes that file to ``hotspots``.
+restored here.  ``--config set='["grid.cells=400"]'`` applies dotted overrides like ``hotspots -s``; other
+``--config`` keys are merged into the study key by key, by the same rules as a study file over the
+defaults (``--config time='{t_end: 2e-5}'`` keeps the study's ``time.output_interval``).
+
+**Reruns follow what changed.**  Every rule reads a *stage file* ``<dir>/stages/<stage>.yaml``: the
+resolved config, headed by a hash of (the part of the config the stage uses, the source files of the code
+that computes it).  A stage file is rewritten only when that hash changes, so Snakemake's modification
+time rule reruns exactly the stages whose inputs changed:
+
+=========  ==========================================================  =======================================
+stage      config it uses                                              code it hashes
+=========  ==========================================================  =======================================
+chunk      everything but ``analysis.probe`` and                       ``solver/*.py``, ``pipeline/simulate.py``,
+           ``monte_carlo.max_failed_fraction``                         ``pipeline/fields.py``
+reduce     everything                                                  ``pipeline/reduce.py``, ``stats.py``
+summarize  everything                                                  ``pipeline/reduce.py``, ``sweep.py``
+figures    everything                                                  ``pipeline/figures.py``, ``stats.py``,
+                                                                       ``sweep.py``
+=========  ==========================================================  =======================================
+
+(the warm-up rule uses the chunk stage).  A change that leaves the resolved config equal (a comment, a
+key set to its default value) reruns nothing; a stage whose file is not rewritten keeps the config text
+it was last written with, which differs from the current one only in keys that stage does not use.
+Code is hashed by content, so ``touch`` or a checkout that leaves a file's bytes alone reruns nothing.
+
+**Sweeps.**  A config with a ``sweep`` block has one directory per point,
+``results/<study>/point_<n>/`` (n in sweep order), each a complete study of its own (``config.yaml``,
+``stages/``, chunks, products, summary, figures against sigma); ``results/<study>/products/summary.nc``
+stacks every point's summary with one dimension per swept key, ``results/<study>/figures/`` holds the
+panels against the swept key.  A study without a sweep is its own single point: ``results/<study>/``.
 """
 from __future__ import annotations
 
+import hashlib
+import os
 import re
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
-from .config import ConfigError, config_from_dict, yaml_load
+from .config import ConfigError, _merge, config_from_dict, yaml_load
 
-DEFAULT_STUDY = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_STUDY = ROOT / "configs" / "paper.yaml"
 _EXP_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 FIGURES = ("fig3_profiles.png", "fig4_means_vs_sigma.png", "fig5_mean_fields.png", "fig6_probe.png",
            "fig7_residence.png", "convergence_probe.png")
+SWEEP_FIGURES = ("sweep_fig4_means.png", "sweep_fig6_probe.png")
+
+#: The source files (relative to the repository) of the code each stage runs.
+STAGE_CODE = {
+    "chunk": ("solver/*.py", "pipeline/simulate.py", "pipeline/fields.py"),
+    "reduce": ("pipeline/reduce.py", "pipeline/stats.py"),
+    "summarize": ("pipeline/reduce.py", "pipeline/sweep.py"),
+    "figures": ("pipeline/figures.py", "pipeline/stats.py", "pipeline/sweep.py"),
+}
+#: Config keys (dotted paths) a stage does not use; a change to only these does not rewrite its file.
+STAGE_IGNORES = {
+    "chunk": ("analysis.probe", "monte_carlo.max_failed_fraction"),
+    "reduce": (),
+    "summarize": (),
+    "figures": (),
+}
+_HEADER = "# hotspots stage {stage}: sha256 of the config part and code it uses: {digest}\n"
 
 
 def _restore_numbers(v):
@@ -29,27 +77,166 @@ def _restore_numbers(v):
     return v
 
 
-def resolve(snakemake_config: dict):
-    """Config object and the resolved-config path from Snakemake's ``config``; exits 2 on a bad config."""
+def code_hash(stage: str, root: Path = ROOT) -> str:
+    """sha256 over (relative path, bytes) of the stage's source files, in sorted order."""
+    h = hashlib.sha256()
+    files = sorted({p for pattern in STAGE_CODE[stage] for p in root.glob(pattern) if p.is_file()})
+    for p in files:
+        h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def stage_digest(cfg, stage: str) -> str:
+    """Hash of the part of ``cfg`` the stage uses and of the stage's code."""
+    d = cfg.to_dict()
+    for path in STAGE_IGNORES[stage]:
+        *head, last = path.split(".")
+        sub = d
+        for key in head:
+            sub = sub.get(key) or {}
+        if isinstance(sub, dict):
+            sub.pop(last, None)
+    text = yaml_dump_sorted(d)
+    return hashlib.sha256((text + "\0" + code_hash(stage)).encode()).hexdigest()
+
+
+def yaml_dump_sorted(d) -> str:
+    import yaml
+
+    return yaml.safe_dump(d, sort_keys=True)
+
+
+def _write_if_changed(path: Path, text: str, same) -> None:
+    """Write ``text`` to ``path`` (atomically) unless the file exists and ``same(old_text)``."""
+    if path.exists():
+        try:
+            if same(path.read_text()):
+                return
+        except OSError:
+            pass
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def write_stage(cfg, directory: Path, stage: str) -> str:
+    """Write ``<directory>/stages/<stage>.yaml`` if its digest changed; return its path."""
+    header = _HEADER.format(stage=stage, digest=stage_digest(cfg, stage))
+    path = Path(directory) / "stages" / f"{stage}.yaml"
+    _write_if_changed(path, header + cfg.to_yaml(), lambda old: old.startswith(header))
+    return str(path)
+
+
+@dataclass
+class Point:
+    """One study of a (possibly one-point) sweep: its directory and resolved config."""
+
+    dir: str
+    cfg: object
+
+    @property
+    def sigmas(self) -> range:
+        return range(len(self.cfg.porosity.sigma))
+
+    @property
+    def chunks(self) -> range:
+        return range(self.cfg.n_chunks())
+
+
+class Plan:
+    """What the Snakefile wires: the points, their files, and the sweep-level files."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.out = f"results/{cfg.study}"
+        self.sweep = cfg.sweep
+        if cfg.sweep is None:
+            self.points = [Point(self.out, cfg)]
+        else:
+            self.points = [Point(f"{self.out}/point_{n:03d}", p) for n, p in enumerate(cfg.points())]
+        self.by_dir = {p.dir: p for p in self.points}
+
+    @property
+    def point_dirs(self) -> list[str]:
+        return [p.dir for p in self.points]
+
+    def write_files(self) -> None:
+        """config.yaml (the resolved config, for people) and the stage files of every point and the sweep."""
+        for p in self.points:
+            _write_if_changed(Path(p.dir) / "config.yaml", p.cfg.to_yaml(), lambda old, t=p.cfg.to_yaml(): old == t)
+            for stage in STAGE_CODE:
+                write_stage(p.cfg, Path(p.dir), stage)
+        if self.sweep is not None:
+            text = self.cfg.to_yaml()
+            _write_if_changed(Path(self.out) / "config.yaml", text, lambda old: old == text)
+            for stage in ("summarize", "figures"):
+                write_stage(self.cfg, Path(self.out), stage)
+
+    def chunk_files(self, pdir: str, s) -> list[str]:
+        return [f"{pdir}/sigma_{s}/chunk_{c}.nc" for c in self.by_dir[pdir].chunks]
+
+    def product_files(self, pdir: str) -> list[str]:
+        return [f"{pdir}/products/sigma_{s}.nc" for s in self.by_dir[pdir].sigmas]
+
+    def point_summaries(self) -> list[str]:
+        return [f"{p.dir}/products/summary.nc" for p in self.points]
+
+    def targets(self) -> list[str]:
+        out = []
+        for p in self.points:
+            out.append(f"{p.dir}/products/summary.nc")
+            out += [f"{p.dir}/figures/{name}" for name in FIGURES]
+        if self.sweep is not None:
+            out.append(f"{self.out}/products/summary.nc")
+            out += [f"{self.out}/figures/{name}" for name in SWEEP_FIGURES]
+        return out
+
+    def chunk_mem_mb(self, pdir: str) -> int:
+        from .cost import estimate
+
+        return int(estimate(self.by_dir[pdir].cfg).chunk_peak_bytes / 2**20) + 1
+
+    def chunk_runtime_min(self, pdir: str) -> int:
+        from .cost import estimate
+
+        e = estimate(self.by_dir[pdir].cfg)
+        return max(5, int(3 * e.cpu_seconds_per_chunk / 60) + 5)  # generous: a queue limit, not a prediction
+
+
+def merged_config(snakemake_config: dict) -> tuple[dict, list[str]]:
+    """(study dict, overrides) from Snakemake's ``config``: the default study under any --config keys,
+    merged key by key."""
     raw = _restore_numbers(dict(snakemake_config))
     overrides = raw.pop("set", []) or []
     if isinstance(overrides, str):
         overrides = [overrides]
-    if "study" not in raw:  # no --configfile: the default study, with any --config keys on top
-        base = yaml_load(DEFAULT_STUDY.read_text())
-        base.update(raw)
-        raw = base
+    if "study" not in raw:  # no --configfile: the default study, with any --config keys merged on top
+        raw = _merge(yaml_load(DEFAULT_STUDY.read_text()), raw)
+    return raw, list(overrides)
+
+
+def plan(snakemake_config: dict) -> Plan:
+    """The workflow plan from Snakemake's ``config``; writes the config and stage files; exits 2 on a bad
+    config (one line per error)."""
+    raw, overrides = merged_config(snakemake_config)
     try:
         cfg = config_from_dict(raw, overrides)
     except ConfigError as e:
         for line in e.errors:
             print(f"config error: {line}", file=sys.stderr)
         sys.exit(2)
-    path = Path("results") / cfg.study / "config.yaml"
-    text = cfg.to_yaml()
-    if not path.exists() or path.read_text() != text:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".yaml.tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
-    return cfg, str(path)
+    p = Plan(cfg)
+    if not os.environ.get("SNAKEMAKE_HOTSPOTS_QUIET"):
+        from .cost import estimate_study
+
+        for line in estimate_study(cfg).lines():
+            print(f"[hotspots] {line}", file=sys.stderr)
+    p.write_files()
+    return p
+
+
+def resolve(snakemake_config: dict):
+    """Config object and the resolved-config path (``results/<study>/config.yaml``); exits 2 on a bad config."""
+    p = plan(snakemake_config)
+    return p.cfg, f"{p.out}/config.yaml"

@@ -1,0 +1,196 @@
+"""Cost of a study before any work: jobs, peak memory per chunk job, output size, CPU time.
+
+The model (each term is what the code allocates, the constants were fitted to ``/usr/bin/time -v`` of
+``hotspots run-chunk`` on the quick study and on 400-cell paper chunks of 40 and 150 realizations; the
+test suite checks the quick and a 400-cell study against it within 30 %):
+
+- **peak memory of a chunk job** = ``BASE_BYTES`` (Python, NumPy, Numba with its loaded kernels, xarray,
+  netCDF4) + ``FRAME_COPIES`` x the saved frames in float64 (``solver.integrate`` fills
+  (fields, frames, x, realizations) float64; the NetCDF writer makes a transposed float32/float64 copy) +
+  ``ACC_COPIES`` x the exact accumulators (``time_above``, ``longest_above`` and the running interval,
+  (T_ig, x, realizations) float64, and ``T_ps_max``);
+- **steps** per realization = t_end (|u_piston| + c_s) / (cfl dx) + frames, with c_s the solid's
+  stiffened-gas sound speed at the initial pressure (the fastest wave on these grids);
+- **CPU time** = grind time x cells x steps x realizations; the grind time is ``HOTSPOTS_GRIND_NS``
+  (ns per cell per step per realization, for example ``whole_run_ns`` of ``hotspots bench`` on this
+  machine) or ``DEFAULT_GRIND_NS``, the whole-run grind time on one core of the 2-core development machine
+  (README);
+- **output size** = chunk files (float32/float64 fields compressed by zlib + shuffle to about
+  ``FIELD_COMPRESSION`` of their size, accumulators to ``ACC_COMPRESSION``) + per-sigma products
+  (about ``PRODUCT_XT_VARS`` float64 (x, t) variables each) + the summary.
+
+Available memory is the smaller of ``MemAvailable`` in ``/proc/meminfo`` and the cgroup (v1 or v2) limit.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+BASE_BYTES = 250 * 2**20
+FRAME_COPIES = 2.1
+ACC_COPIES = 2.0
+FIELD_COMPRESSION = 0.31
+ACC_COMPRESSION = 0.5
+FILE_OVERHEAD_BYTES = 100_000
+PRODUCT_XT_VARS = 12
+DEFAULT_GRIND_NS = 58.0
+
+
+def grind_ns() -> tuple[float, str]:
+    """(ns per cell per step per realization, where it comes from)."""
+    text = os.environ.get("HOTSPOTS_GRIND_NS", "").strip()
+    if text:
+        try:
+            value = float(text)
+            if value > 0 and math.isfinite(value):
+                return value, "HOTSPOTS_GRIND_NS"
+        except ValueError:
+            pass
+    return DEFAULT_GRIND_NS, "documented default (README, one core)"
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Cost of one study (one sweep point)."""
+
+    chunk_jobs: int
+    chunk_peak_bytes: float
+    steps: int
+    cpu_seconds_per_chunk: float
+    cpu_seconds: float
+    output_bytes: float
+    chunk_file_bytes: float
+
+
+def _itemsize(cfg) -> int:
+    return 4 if cfg.output.dtype == "float32" else 8
+
+
+def steps_per_realization(cfg) -> int:
+    solid = cfg.materials.solid
+    p0 = cfg.initial.p if cfg.initial.p is not None else 1.0e5
+    rho = cfg.initial.rho_s or solid.rho
+    c_s = math.sqrt(max(solid.gamma * (p0 + solid.p_inf) / rho, 0.0))
+    speeds = [abs(s.velocity or 0.0) for s in (cfg.boundary.left, cfg.boundary.right)]
+    if cfg.initial.type == "uniform":
+        speeds.append(abs(cfg.initial.u or 0.0))
+    frames = _frames(cfg)
+    return int(cfg.time.t_end * (max(speeds) + c_s) / (cfg.model.cfl * cfg.dx)) + frames
+
+
+def _frames(cfg) -> int:
+    return int(math.floor(cfg.time.t_end / cfg.time.output_interval + 1e-9)) + 1
+
+
+def estimate(cfg) -> Estimate:
+    """The cost of one (non-sweep) study."""
+    nx, nt, nT = cfg.grid.cells, _frames(cfg), len(cfg.analysis.T_ig)
+    nf = len(cfg.output.fields)
+    nr = min(cfg.monte_carlo.chunk_size, cfg.monte_carlo.realizations)
+    n_sigma = len(cfg.porosity.sigma) if cfg.porosity is not None else 1
+    frames64 = 8.0 * nf * nt * nx * nr
+    acc64 = 8.0 * (3 * nT + 2) * nx * nr
+    peak = BASE_BYTES + FRAME_COPIES * frames64 + ACC_COPIES * acc64
+    steps = steps_per_realization(cfg)
+    g, _ = grind_ns()
+    cpu_chunk = g * 1e-9 * nx * steps * nr
+    realizations = cfg.monte_carlo.realizations if cfg.porosity is not None else 1
+    cpu = g * 1e-9 * nx * steps * realizations * n_sigma
+    chunk_file = (FIELD_COMPRESSION * _itemsize(cfg) * nf * nt * nx * nr
+                  + ACC_COMPRESSION * 8.0 * (2 * nT + 2) * nx * nr + FILE_OVERHEAD_BYTES)
+    per_r = (FIELD_COMPRESSION * _itemsize(cfg) * nf * nt * nx
+             + ACC_COMPRESSION * 8.0 * (2 * nT + 2) * nx)
+    n_chunks = cfg.n_chunks() if cfg.porosity is not None else 1
+    chunks_total = (per_r * realizations + FILE_OVERHEAD_BYTES * n_chunks) * n_sigma
+    products = n_sigma * (PRODUCT_XT_VARS * 8.0 * nx * nt + FILE_OVERHEAD_BYTES) + FILE_OVERHEAD_BYTES
+    return Estimate(n_chunks * n_sigma, peak, steps, cpu_chunk, cpu, chunks_total + products, chunk_file)
+
+
+@dataclass(frozen=True)
+class StudyEstimate:
+    """Cost of a study or a sweep (the sum over its points; memory: the largest chunk job)."""
+
+    points: int
+    jobs: int
+    chunk_jobs: int
+    chunk_peak_bytes: float
+    output_bytes: float
+    cpu_seconds: float
+    grind_ns: float
+    grind_source: str
+    available_bytes: float | None
+
+    def lines(self) -> list[str]:
+        avail = "unknown" if self.available_bytes is None else _size(self.available_bytes)
+        return [
+            f"cost: {self.jobs} jobs ({self.chunk_jobs} chunk jobs{f' over {self.points} sweep points' if self.points > 1 else ''}); "
+            f"peak memory per chunk job ~{_size(self.chunk_peak_bytes)} (available here: {avail}); "
+            f"output ~{_size(self.output_bytes)}; CPU time ~{_duration(self.cpu_seconds)} "
+            f"(grind time {self.grind_ns:g} ns per cell, step and realization: {self.grind_source})",
+        ]
+
+    def too_big(self) -> str | None:
+        """The one-line refusal when a chunk job needs more memory than this machine has, else None."""
+        if self.available_bytes is not None and self.chunk_peak_bytes > self.available_bytes:
+            return (f"monte_carlo.chunk_size/grid.cells: a chunk job needs about {_size(self.chunk_peak_bytes)}, "
+                    f"more than the {_size(self.available_bytes)} available; lower monte_carlo.chunk_size, "
+                    f"grid.cells or the saved frames (time.output_interval, output.fields)")
+        return None
+
+
+def estimate_study(cfg) -> StudyEstimate:
+    points = cfg.points() if getattr(cfg, "sweep", None) is not None else [cfg]
+    ests = [estimate(p) for p in points]
+    chunk_jobs = sum(e.chunk_jobs for e in ests)
+    n_sigma = [len(p.porosity.sigma) if p.porosity is not None else 1 for p in points]
+    # warmup, reduce per sigma, summarize, figures per point; sweep summary and figures
+    jobs = chunk_jobs + sum(3 + n for n in n_sigma) + (2 if len(points) > 1 or cfg.sweep is not None else 0)
+    g, src = grind_ns()
+    return StudyEstimate(len(points), jobs, chunk_jobs, max(e.chunk_peak_bytes for e in ests),
+                         sum(e.output_bytes for e in ests), sum(e.cpu_seconds for e in ests), g, src,
+                         available_memory())
+
+
+def available_memory() -> float | None:
+    """Bytes this process can still allocate: MemAvailable, capped by a cgroup limit; None if unknown."""
+    values = []
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    values.append(float(line.split()[1]) * 1024)
+                    break
+    except OSError:
+        pass
+    for path, usage in (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+                        ("/sys/fs/cgroup/memory/memory.limit_in_bytes", "/sys/fs/cgroup/memory/memory.usage_in_bytes")):
+        try:
+            with open(path) as fh:
+                text = fh.read().strip()
+            if text != "max" and float(text) < 2**60:
+                used = 0.0
+                try:
+                    with open(usage) as fh:
+                        used = float(fh.read().strip())
+                except (OSError, ValueError):
+                    pass
+                values.append(float(text) - used)
+        except (OSError, ValueError):
+            continue
+    return min(values) if values else None
+
+
+def _size(b: float) -> str:
+    for unit, k in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if b >= k:
+            return f"{b / k:.3g} {unit}"
+    return f"{b:.0f} B"
+
+
+def _duration(s: float) -> str:
+    if s >= 3600:
+        return f"{s / 3600:.3g} h"
+    if s >= 60:
+        return f"{s / 60:.3g} min"
+    return f"{s:.3g} s"
