@@ -1,0 +1,151 @@
+"""Reruns follow what changed (issue 14): Snakemake dry runs after each kind of change to a finished study.
+
+A tiny study runs once in a copy of the repository (so that code can be edited); each case then copies
+that finished state (mtimes and Snakemake's metadata kept), makes one change and asks ``snakemake -n``
+which rules would run.
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pipeline.config import DEFAULTS, load_config
+from pipeline.workflow import merged_config
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = """\
+# a tiny study for the rerun tests
+study: tiny
+grid: {length: 0.016, cells: 40}
+time: {t_end: 34.0e-6, output_interval: 2.0e-6}
+porosity: {mean: 0.8, sigma: [0.01, 0.05], field: {type: white_noise}, bounds: [0.55, 0.99]}
+monte_carlo: {realizations: 4, chunk_size: 2, seed: 20190624, max_failed_fraction: 0.05}
+"""
+STAGES = {"warmup", "chunk", "reduce", "summarize", "figures"}
+
+
+def _copy_repo(dst):
+    for name in ("Snakefile", "pipeline", "solver", "configs"):
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dst / name, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(src, dst / name)
+
+
+def _snakemake(repo, work, *extra):
+    env = dict(os.environ)
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    if repo != ROOT:
+        env["PYTHONPATH"] = str(repo)  # the Snakefile imports this copy of the code
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(repo / "Snakefile"), "--directory", str(work),
+           "--cores", "2", "--configfile", str(work / "tiny.yaml"), *extra]
+    # cwd: `python -m` puts the working directory first on sys.path
+    return subprocess.run(cmd, env=env, cwd=work, capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """The tiny study run with this repository's code (its warm Numba cache); stage digests depend on the
+    code's content and relative paths only, so a copy of the repository sees the same state."""
+    work = tmp_path_factory.mktemp("reruns") / "work"
+    work.mkdir()
+    (work / "tiny.yaml").write_text(TINY)
+    r = _snakemake(ROOT, work)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return work
+
+
+def _case(finished, tmp_path):
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    _copy_repo(repo)
+    shutil.copytree(finished, tmp_path / "work")  # copy2: mtimes and Snakemake's metadata kept
+    return repo, tmp_path / "work"
+
+
+def _would_run(repo, work, *extra) -> set:
+    r = _snakemake(repo, work, "-n", *extra)
+    assert r.returncode == 0, r.stderr[-3000:]
+    text = r.stdout + r.stderr
+    if "Nothing to be done" in text:
+        return set()
+    stats = text.split("Job stats:", 1)[1]
+    return {m.group(1) for m in re.finditer(r"^(\w+)\s+\d+\s*$", stats, re.M)} & STAGES
+
+
+def test_comment_in_the_study_yaml_reruns_nothing(finished, tmp_path):
+    repo, work = _case(finished, tmp_path)
+    with open(work / "tiny.yaml", "a") as fh:
+        fh.write("# a comment added later\n")
+    assert _would_run(repo, work) == set()
+
+
+def test_key_set_to_its_default_value_reruns_nothing(finished, tmp_path):
+    repo, work = _case(finished, tmp_path)
+    assert _would_run(repo, work, "--config", "set=[\"model.cfl=0.5\"]") == set()
+
+
+def test_probe_time_reruns_reduce_summary_figures_but_no_chunk(finished, tmp_path):
+    repo, work = _case(finished, tmp_path)
+    assert _would_run(repo, work, "--config", "set=[\"analysis.probe.t=1.5e-5\"]") == {
+        "reduce", "summarize", "figures"}
+
+
+def test_grid_cells_reruns_chunks(finished, tmp_path):
+    repo, work = _case(finished, tmp_path)
+    assert _would_run(repo, work, "--config", "set=[\"grid.cells=44\"]") == STAGES
+
+
+def test_threshold_reruns_chunks(finished, tmp_path):
+    """T_ig is used by the solver's exact accumulators, so it belongs to the chunk stage."""
+    repo, work = _case(finished, tmp_path)
+    assert "chunk" in _would_run(repo, work, "--config", "set=[\"analysis.T_ig=[600.0, 700.0]\"]")
+
+
+def test_solver_edit_reruns_chunks(finished, tmp_path):
+    repo, work = _case(finished, tmp_path)
+    with open(repo / "solver" / "eos.py", "a") as fh:
+        fh.write("# an edit\n")
+    assert _would_run(repo, work) == STAGES
+
+
+def test_touch_without_edit_reruns_nothing(finished, tmp_path):
+    """Code is hashed by content: a new mtime alone (a checkout, `touch`) is not a change."""
+    repo, work = _case(finished, tmp_path)
+    (repo / "solver" / "eos.py").touch()
+    assert _would_run(repo, work) == set()
+
+
+def test_figures_edit_reruns_only_figures(finished, tmp_path):
+    repo, work = _case(finished, tmp_path)
+    with open(repo / "pipeline" / "figures.py", "a") as fh:
+        fh.write("# an edit\n")
+    assert _would_run(repo, work) == {"figures"}
+
+
+# ------------------------------------------------------------------------------------------------
+# --config merges key by key, over the study (issue 14: the shallow merge reset sibling keys)
+# ------------------------------------------------------------------------------------------------
+
+
+def test_config_block_merges_into_the_default_study():
+    raw, overrides = merged_config({"time": {"t_end": 2e-5}})
+    assert raw["time"] == {"t_end": 2e-5, "output_interval": DEFAULTS["time"]["output_interval"]}
+    assert raw["monte_carlo"] == DEFAULTS["monte_carlo"] and overrides == []
+
+
+def test_config_block_merges_into_a_study_file(tmp_path):
+    """Snakemake merges --config into --configfile itself; what reaches pipeline.workflow keeps the file's
+    output_interval, and the resolved config does too."""
+    from pipeline.config import config_from_dict, yaml_load
+
+    quick = yaml_load((ROOT / "configs" / "quick.yaml").read_text())
+    quick["time"]["t_end"] = 2e-5  # what Snakemake's deep update of --config time='{t_end: 2e-5}' gives
+    raw, _ = merged_config(quick)
+    cfg = config_from_dict(raw, ["analysis.probe.t=1e-5"])
+    assert cfg.time.output_interval == load_config(ROOT / "configs" / "quick.yaml").time.output_interval
