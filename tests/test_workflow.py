@@ -116,3 +116,37 @@ def test_chunk_size_does_not_change_any_realization_or_product(tmp_path):
     a, b = xr.load_dataset(products[0]), xr.load_dataset(products[1])
     for v in a.data_vars:
         np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
+
+
+def _same_bits(a_root, b_root):
+    """Every NetCDF file under a_root has a twin under b_root with bit-identical numeric variables and the
+    same resolved config."""
+    files = sorted(p.relative_to(a_root) for p in Path(a_root).rglob("*.nc"))
+    assert files
+    for f in files:
+        a, b = xr.load_dataset(Path(a_root) / f), xr.load_dataset(Path(b_root) / f)
+        assert set(a.variables) == set(b.variables), f
+        for v in a.variables:
+            x, y = a[v].values, b[v].values
+            if x.dtype.kind in "fiub":
+                assert x.shape == y.shape and x.tobytes() == y.tobytes(), f"{f}: {v}"
+        assert a.attrs["config"] == b.attrs["config"], f
+    return len(files)
+
+
+def test_quick_study_on_a_slurm_cluster_is_bit_identical(quick_study, tmp_path):
+    """The quick study through a real one-node SLURM cluster (.ci/slurm-up.sh) with profiles/slurm gives the
+    same bits as the local --cores 2 run."""
+    up = subprocess.run([str(ROOT / ".ci" / "slurm-up.sh")], capture_output=True, text=True, timeout=600)
+    if up.returncode == 3:
+        pytest.skip("no SLURM cluster: " + (up.stderr.strip().splitlines() or ["slurm-up.sh exit 3"])[-1])
+    assert up.returncode == 0, up.stderr[-3000:]
+    env = dict(os.environ)
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    cmd = ["timeout", "-s", "INT", "900", sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+           "--directory", str(tmp_path), "--workflow-profile", str(ROOT / "profiles" / "slurm"),
+           "--configfile", str(QUICK)]
+    r = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=1000)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    assert "submitted with SLURM jobid" in r.stdout + r.stderr
+    assert _same_bits(quick_study, tmp_path / "results" / "quick") >= 7
