@@ -84,7 +84,7 @@ def summarize_sweep(cfg, files, output) -> int:
         return 2
     names = dim_names(sweep.keys)
     parts = [found[n].drop_vars([v for v in ("sigma_index",) if v in found[n]]) for n in range(len(points))]
-    kw = dict(coords="minimal", compat="override", join="override")
+    kw = dict(coords="minimal", compat="override", join="override", combine_attrs="override")
     if sweep.mode == "zip":
         s = xr.concat(parts, dim="point", **kw)
         s = s.assign_coords({"point": ("point", np.arange(len(points)), {"units": "1", "long_name": "sweep point"})})
