@@ -11,7 +11,7 @@ import re
 
 from pipeline.workflow import FIGURES, SWEEP_FIGURES, plan
 
-P = plan(config)
+P = plan(config, local=workflow.local_exec)
 OUT = P.out
 ENV = "pipeline/envs/hotspots.yaml"
 

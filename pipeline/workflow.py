@@ -35,7 +35,6 @@ panels against the swept key.  A study without a sweep is its own single point: 
 from __future__ import annotations
 
 import hashlib
-import os
 import re
 import sys
 from dataclasses import dataclass
@@ -216,9 +215,10 @@ def merged_config(snakemake_config: dict) -> tuple[dict, list[str]]:
     return raw, list(overrides)
 
 
-def plan(snakemake_config: dict) -> Plan:
+def plan(snakemake_config: dict, local: bool = True) -> Plan:
     """The workflow plan from Snakemake's ``config``; writes the config and stage files; exits 2 on a bad
-    config (one line per error)."""
+    config (one line per error) and, when jobs run on this machine (``local``), on a chunk job that needs
+    more memory than it has (a cluster's jobs are checked by ``hotspots run-chunk`` on their node)."""
     raw, overrides = merged_config(snakemake_config)
     try:
         cfg = config_from_dict(raw, overrides)
@@ -227,11 +227,14 @@ def plan(snakemake_config: dict) -> Plan:
             print(f"config error: {line}", file=sys.stderr)
         sys.exit(2)
     p = Plan(cfg)
-    if not os.environ.get("SNAKEMAKE_HOTSPOTS_QUIET"):
-        from .cost import estimate_study
+    from .cost import estimate_study
 
-        for line in estimate_study(cfg).lines():
-            print(f"[hotspots] {line}", file=sys.stderr)
+    est = estimate_study(cfg)
+    if local and est.too_big():
+        print(f"error: {est.too_big()}", file=sys.stderr)
+        sys.exit(2)
+    for line in est.lines():
+        print(f"[hotspots] {line}", file=sys.stderr)
     p.write_files()
     return p
 
