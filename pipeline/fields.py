@@ -17,7 +17,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["FIELD_TYPES", "MAX_ATTEMPTS", "realization_rng", "sample_porosity"]
+__all__ = ["FIELD_TYPES", "MAX_ATTEMPTS", "realization_rng", "sample_porosity", "porosity_from_normals"]
 
 #: Field types understood by :func:`sample_porosity`.
 FIELD_TYPES = ("white_noise", "exponential", "gaussian")
@@ -255,3 +255,56 @@ def sample_porosity(
         if np.all((alpha_s >= lo) & (alpha_s <= hi)):
             return np.ascontiguousarray(alpha_s, dtype=np.float64), rejections
     raise failure("field")
+
+
+def porosity_from_normals(z, mean, sigma, field_type="white_noise", correlation_length=None, dx=1.0,
+                          bounds=(0.55, 0.99)):
+    """Map standard-normal vectors z (m, cells) to alpha_s fields (m, cells) with the law of
+    :func:`sample_porosity` (used by subset simulation, which needs the field as a function of a
+    standard-normal input).
+
+    - White noise: the inverse-CDF map of the truncated normal marginal, alpha_s = mean + sigma
+      F^{-1}(Phi(z)) with F the standard normal truncated to ((lo - mean)/sigma, (hi - mean)/sigma). For
+      z ~ N(0, I) the cells are i.i.d. truncated normal: exactly the law of the per-cell rejection of
+      :func:`sample_porosity`. Every field is inside the bounds (``inside`` is all True). The upper half
+      uses the survival function, so both tails keep their precision.
+    - Exponential / Gaussian covariance: the untruncated Gaussian field (the same AR(1) recursion or
+      Cholesky factor as :func:`sample_porosity`) and a flag ``inside`` telling whether every cell lies
+      in the bounds. The rejection sampler's law is this field conditioned on ``inside``; a caller
+      treats truncation as part of the event, P[E | inside] = P[E and inside] / P[inside].
+
+    Returns
+    -------
+    alpha_s : ndarray (m, cells)
+    inside : ndarray of bool (m,)
+    """
+    z = np.atleast_2d(np.asarray(z, dtype=np.float64))
+    lo, hi = (float(b) for b in bounds)
+    mean, sigma = float(mean), float(sigma)
+    if sigma == 0.0:
+        return np.full(z.shape, mean), np.ones(z.shape[0], dtype=bool)
+    if field_type == "white_noise":
+        from scipy.special import ndtr
+        from scipy.stats import truncnorm
+
+        a, b = (lo - mean) / sigma, (hi - mean) / sigma
+        x = np.empty_like(z)
+        neg = z <= 0.0
+        x[neg] = truncnorm.ppf(ndtr(z[neg]), a, b)
+        x[~neg] = truncnorm.isf(ndtr(-z[~neg]), a, b)
+        alpha = np.clip(mean + sigma * x, lo, hi)  # clip: round-off at the bounds only
+        return alpha, np.ones(z.shape[0], dtype=bool)
+    if field_type == "exponential":
+        import scipy.signal
+
+        phi = math.exp(-float(dx) / float(correlation_length))
+        innovations = sigma * math.sqrt(1.0 - phi * phi) * z
+        innovations[:, 0] = sigma * z[:, 0]
+        alpha = mean + scipy.signal.lfilter([1.0], [1.0, -phi], innovations, axis=1)
+    elif field_type == "gaussian":
+        factor = _gaussian_cholesky(z.shape[1], float(dx), float(correlation_length))
+        alpha = mean + sigma * (z @ factor.T)
+    else:
+        raise ValueError(f"field_type must be one of {FIELD_TYPES}, got {field_type!r}")
+    inside = np.all((alpha >= lo) & (alpha <= hi), axis=1)
+    return alpha, inside
