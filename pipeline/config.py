@@ -75,6 +75,7 @@ __all__ = [
     "Probe",
     "Analysis",
     "Output",
+    "RareEvent",
     "load_config",
     "config_from_dict",
     "parse_override",
@@ -141,6 +142,16 @@ DEFAULTS: dict[str, Any] = {
         "probe": {"x": "auto", "t": 20.2e-6, "follow_front": True},
     },
     "output": {"fields": ["alpha_s", "p", "u", "T_ps", "rate"], "dtype": "float32"},
+    # extension (issue 13): subset simulation for small ignition probabilities (pipeline/rare.py)
+    "rare_event": {
+        "method": "subset",
+        "performance": "T_ps_max",  # T_ps_max (max over bed cells and steps) | front_probe
+        "p0": 0.1,
+        "n_per_level": 1000,
+        "max_levels": 10,
+        "seed": None,  # null = monte_carlo.seed; streams use spawn keys distinct from plain Monte Carlo
+        "targets": {"T_ig": [600.0 + 25.0 * k for k in range(25)], "p_min": 1.0e-7},
+    },
 }
 
 # Allowed values of the enumerated keys.
@@ -154,6 +165,8 @@ PREFACTORS = ("gas_mass_fraction", "solid_mass_fraction")
 FIELD_TYPES = ("white_noise", "exponential", "gaussian")
 OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs")
 DTYPES = ("float32", "float64")
+RARE_METHODS = ("subset",)
+RARE_PERFORMANCES = ("T_ps_max", "front_probe")
 
 _PHASE_KEYS = ("gamma", "p_inf", "cv", "rho")
 _STATE_KEYS = ("alpha_s", "rho_s", "rho_g", "u", "p")
@@ -186,6 +199,10 @@ _SCHEMA: dict[str, Any] = {
     "monte_carlo": dict.fromkeys(("realizations", "chunk_size", "seed", "max_failed_fraction")),
     "analysis": {"T_ig": None, "probe": dict.fromkeys(("x", "t", "follow_front"))},
     "output": dict.fromkeys(("fields", "dtype")),
+    "rare_event": {
+        **dict.fromkeys(("method", "performance", "p0", "n_per_level", "max_levels", "seed")),
+        "targets": dict.fromkeys(("T_ig", "p_min")),
+    },
 }
 
 # Blocks whose ``type`` selects which other keys matter: a file block with a different type replaces the
@@ -708,6 +725,29 @@ class Output:
 
 
 @dataclass(frozen=True)
+class RareEvent:
+    """Subset simulation (issue 13, pipeline/rare.py): ``method`` (subset), the performance function
+    (``T_ps_max`` or ``front_probe``), level probability ``p0`` in (0, 0.5] with p0 n_per_level an integer
+    dividing ``n_per_level``, ``max_levels`` >= 1, ``seed`` (None = monte_carlo.seed) and the targets:
+    thresholds ``T_ig`` (K, increasing) and ``p_min`` in (0, 1), the probability down to which the curve
+    is followed."""
+
+    method: str
+    performance: str
+    p0: float
+    n_per_level: int
+    max_levels: int
+    seed: int | None
+    T_ig: tuple[float, ...]
+    p_min: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"method": self.method, "performance": self.performance, "p0": self.p0,
+                "n_per_level": self.n_per_level, "max_levels": self.max_levels, "seed": self.seed,
+                "targets": {"T_ig": list(self.T_ig), "p_min": self.p_min}}
+
+
+@dataclass(frozen=True)
 class Config:
     """A validated, resolved configuration (defaults + file + overrides).  Immutable and comparable.
 
@@ -729,6 +769,7 @@ class Config:
     monte_carlo: MonteCarlo
     analysis: Analysis
     output: Output
+    rare_event: RareEvent | None = None
 
     @property
     def dx(self) -> float:
@@ -778,6 +819,7 @@ class Config:
             "monte_carlo": self.monte_carlo.to_dict(),
             "analysis": self.analysis.to_dict(),
             "output": self.output.to_dict(),
+            "rare_event": None if self.rare_event is None else self.rare_event.to_dict(),
         }
 
     def to_yaml(self) -> str:
@@ -1308,6 +1350,42 @@ def _check_output(ck: _Checker, v: Any) -> Output | None:
     return None if fields is None or dtype is None else Output(fields, dtype)
 
 
+def _check_rare_event(ck: _Checker, v: Any) -> RareEvent | None | object:
+    """RareEvent, or _MISSING when null (no rare-event study), or None if invalid."""
+    path = "rare_event"
+    if v is None:
+        return _MISSING
+    d = ck.block(v, path, _SCHEMA[path])
+    if d is None:
+        return None
+    method = _choice(ck, d, "method", path, RARE_METHODS)
+    performance = _choice(ck, d, "performance", path, RARE_PERFORMANCES)
+    p0 = _float(ck, d, "p0", path, 0.0, 0.5, hi_open=False)
+    n = _int(ck, d, "n_per_level", path, lo=2)
+    max_levels = _int(ck, d, "max_levels", path, lo=1)
+    seed = None
+    if d.get("seed") is not None:
+        seed = _int(ck, d, "seed", path, lo=0)
+        if seed is None:
+            return None
+    if p0 is not None and n is not None:
+        n_c = p0 * n
+        if abs(n_c - round(n_c)) > 1e-9 or round(n_c) < 1 or n % round(n_c):
+            ck.err("rare_event.n_per_level", f"an integer n with p0 n a positive integer dividing n "
+                   f"(rare_event.p0 = {_num(p0)})", d.get("n_per_level"))
+            n = None
+    tpath = "rare_event.targets"
+    td = ck.block(d.get("targets", _MISSING), tpath, _SCHEMA[path]["targets"])
+    t_ig = p_min = None
+    if td is not None:
+        t_ig = _float_list(ck, td, "T_ig", tpath, 0.0, lo_open=True, increasing=True)
+        p_min = _float(ck, td, "p_min", tpath, 0.0, 1.0)
+    values = (method, performance, p0, n, max_levels, t_ig, p_min)
+    if None in values:
+        return None
+    return RareEvent(method, performance, p0, n, max_levels, seed, t_ig, p_min)
+
+
 def _validate(ck: _Checker, d: Mapping) -> Config | None:
     for key in d:
         if not (isinstance(key, str) and key in _SCHEMA):
@@ -1328,6 +1406,7 @@ def _validate(ck: _Checker, d: Mapping) -> Config | None:
     monte_carlo = _check_monte_carlo(ck, d.get("monte_carlo", _MISSING))
     analysis = _check_analysis(ck, d.get("analysis", _MISSING), length, t_end)
     output = _check_output(ck, d.get("output", _MISSING))
+    rare_event = _check_rare_event(ck, d.get("rare_event", _MISSING))
     if ck.errors:
         return None
     parts = (study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
@@ -1336,7 +1415,8 @@ def _validate(ck: _Checker, d: Mapping) -> Config | None:
         ck.errors.append("<config>: expected a valid configuration, got an invalid block")
         return None
     return Config(study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
-                  reaction, None if porosity is _MISSING else porosity, monte_carlo, analysis, output)
+                  reaction, None if porosity is _MISSING else porosity, monte_carlo, analysis, output,
+                  None if rare_event is _MISSING or rare_event is None else rare_event)
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -117,7 +117,9 @@ def test_defaults_equal_design_yaml_plus_extensions():
     for (block, key), value in EXTENSIONS.items():
         assert key not in expected[block]
         expected[block][key] = value
-    assert DEFAULTS == expected
+    # extension blocks outside design.md section 3 (issue 13: rare_event)
+    assert {k: v for k, v in DEFAULTS.items() if k != "rare_event"} == expected
+    assert DEFAULTS["rare_event"]["method"] == "subset" and DEFAULTS["rare_event"]["p0"] == 0.1
     # same types too (floats stay floats, ints stay ints), so the YAML reads like the design text
     assert isinstance(DEFAULTS["materials"]["solid"]["p_inf"], float)
     assert isinstance(DEFAULTS["grid"]["cells"], int)
