@@ -91,6 +91,33 @@ def _parser():
     p.add_argument("--jobs", type=_positive_int, default=2,
                    help="processes that share the cold compile (default 2; 1: this process only)")
 
+    p = sub.add_parser("rare-level", help="one level of the subset simulation of one sigma (issue 13)")
+    _add_config(p)
+    p.add_argument("--sigma-index", type=int, required=True)
+    p.add_argument("--level", type=int, required=True)
+    p.add_argument("--previous", help="level file of level - 1 (required for level >= 1)")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--threads", type=int, default=1)
+
+    p = sub.add_parser("rare-product", help="rare_events.nc from the last level file of every sigma")
+    _add_config(p)
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("levels", nargs="+")
+
+    p = sub.add_parser("rare-mc", help="plain Monte Carlo of the rare-event performance functions (reference)")
+    _add_config(p)
+    p.add_argument("--sigma-index", type=int, required=True)
+    p.add_argument("--start", type=int, default=0, help="first realization")
+    p.add_argument("--count", type=_positive_int, required=True, help="number of realizations")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--threads", type=int, default=1)
+
+    p = sub.add_parser("rare-figure", help="P[E] against T_ig per sigma (log axis) beside plain Monte Carlo")
+    _add_config(p)
+    p.add_argument("--product", required=True, help="rare_events.nc")
+    p.add_argument("-o", "--output", required=True)
+    p.add_argument("--mc", nargs="*", default=[], help="rare-mc files or Monte Carlo chunk files")
+
     p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
     p.add_argument("--cells", type=_positive_int, default=200)
     p.add_argument("--realizations", type=_positive_int, default=64)
@@ -227,6 +254,8 @@ def _dispatch(args, cfg):
                   f"{ds.sizes['realization']} realizations, {n_fail} failed, {ds.attrs['wall_time_s']:.1f} s "
                   f"-> {args.output}")
         return 0
+    if args.verb.startswith("rare-"):
+        return _dispatch_rare(args, cfg)
     if args.verb in ("reduce", "summarize"):
         if cfg.porosity is None:
             raise BadInput("porosity: products need a Monte Carlo study (porosity is null)")
@@ -249,6 +278,63 @@ def _dispatch(args, cfg):
 
         _check_inputs(list(args.products) + [args.summary])
         return make_figures(cfg, args.summary, args.products, args.out_dir)
+    raise BadInput(f"unknown verb {args.verb}")
+
+
+def _dispatch_rare(args, cfg):
+    """The subset-simulation verbs (issue 13; pipeline/rare_study.py)."""
+    if cfg.porosity is None or cfg.rare_event is None:
+        raise BadInput("porosity, rare_event: the rare-event verbs need both blocks (got null)")
+    n_sigma = len(cfg.porosity.sigma)
+    if getattr(args, "sigma_index", None) is not None and not 0 <= args.sigma_index < n_sigma:
+        raise BadInput(f"--sigma-index: expected 0..{n_sigma - 1}, got {args.sigma_index}")
+    _check_output(args.output)
+    from . import rare_study
+
+    if args.verb == "rare-level":
+        import xarray as xr
+
+        from .simulate import solver_params
+
+        solver_params(cfg)
+        if args.level < 0 or args.level >= cfg.rare_event.max_levels:
+            raise BadInput(f"--level: expected 0..{cfg.rare_event.max_levels - 1}, got {args.level}")
+        if (args.level == 0) != (args.previous is None):
+            raise BadInput("--previous: expected a level file exactly when --level >= 1")
+        prev = None
+        if args.previous is not None:
+            _check_inputs([args.previous])
+            prev = xr.open_dataset(args.previous).load()
+        try:
+            ds = rare_study.run_level(cfg, args.sigma_index, args.level, prev, threads=args.threads)
+        except ValueError as e:
+            raise BadInput(str(e)) from None
+        _write(ds, args.output, "float64")
+        _progress(f"rare sigma[{args.sigma_index}] level {args.level}: {int(ds.n_runs.values[-1]) if ds.sizes['level'] > args.level else 0} "
+                  f"runs, threshold {float(ds.threshold.values[-1]):.1f} K, stopped={ds.attrs['stopped']} -> {args.output}")
+        return 0
+    if args.verb == "rare-product":
+        _check_inputs(args.levels)
+        try:
+            ds = rare_study.rare_product(cfg, args.levels)
+        except ValueError as e:
+            raise BadInput(str(e)) from None
+        _write(ds, args.output, "float64")
+        _progress(f"rare-event product over {ds.sizes['sigma']} sigma values -> {args.output}")
+        return 0
+    if args.verb == "rare-mc":
+        if args.start < 0:
+            raise BadInput(f"--start: expected >= 0, got {args.start}")
+        ds = rare_study.plain_mc_dataset(cfg, args.sigma_index, args.start, args.count, threads=args.threads)
+        _write(ds, args.output, "float64")
+        _progress(f"rare-mc sigma[{args.sigma_index}]: {args.count} realizations, {ds.attrs['wall_time_s']:.1f} s -> {args.output}")
+        return 0
+    if args.verb == "rare-figure":
+        from .rare_figures import plot_rare_events
+
+        _check_inputs([args.product] + list(args.mc))
+        plot_rare_events(cfg, args.product, args.mc, args.output)
+        return 0
     raise BadInput(f"unknown verb {args.verb}")
 
 
