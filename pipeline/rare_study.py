@@ -42,7 +42,7 @@ import xarray as xr
 
 from . import rare
 from .fields import porosity_from_normals
-from .simulate import FIELD_CODE, _attrs, initial_state, output_times, solver_params
+from .simulate import FIELD_CODE, _attrs, initial_state, output_times, solver_params, write_netcdf  # noqa: F401
 
 #: Spawn-key tag of the subset-simulation streams (issue number 13; plain Monte Carlo keys have length 2).
 RARE_TAG = 13

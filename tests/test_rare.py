@@ -200,3 +200,90 @@ def test_white_noise_map_tails_are_exact():
     np.testing.assert_allclose(a[0], expected, rtol=0, atol=1e-12)
     assert a[0, 0] == pytest.approx(0.55) and a[0, -1] == pytest.approx(0.99)
     assert np.all(np.diff(a[0]) >= 0)
+
+
+# --------------------------------------------------------------------------------------------------
+# On the solver (quick grid, a handful of runs)
+# --------------------------------------------------------------------------------------------------
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def tiny_cfg():
+    from pipeline.config import load_config
+
+    return load_config(ROOT / "configs" / "quick.yaml", [
+        "rare_event.n_per_level=16", "rare_event.p0=0.25", "rare_event.max_levels=3",
+        "rare_event.targets.T_ig=[600.0, 700.0, 800.0, 900.0, 1000.0, 1200.0, 1500.0, 2000.0, 3000.0]",
+        "rare_event.targets.p_min=1.0e-9", "porosity.sigma=[0.03]"])
+
+
+@pytest.fixture(scope="module")
+def tiny_levels(tiny_cfg):
+    from pipeline import rare_study
+
+    files = []
+    prev = None
+    for level in range(3):
+        prev = rare_study.run_level(tiny_cfg, 0, level, prev)
+        files.append(prev)
+    return files
+
+
+def test_performance_is_the_accumulator_of_the_monte_carlo_chunks(tiny_cfg):
+    """g_T_ps_max of a plain-MC realization is the chunk file's T_ps_max, maximised over the bed, bit for bit."""
+    from pipeline import rare_study
+    from pipeline.reduce import DROP_CELLS
+    from pipeline.simulate import chunk_dataset
+
+    ds = rare_study.plain_mc_dataset(tiny_cfg, 0, 3, 5)
+    ch = chunk_dataset(tiny_cfg, 0, 0).isel(realization=slice(3, 8))
+    np.testing.assert_array_equal(ds.g_T_ps_max.values, ch.T_ps_max.values[:, DROP_CELLS:].max(axis=1))
+    assert np.all(ds.status.values == 0)
+
+
+def test_levels_on_the_solver(tiny_cfg, tiny_levels):
+    from pipeline import rare_study
+
+    last = tiny_levels[-1]
+    L = last.sizes["level"]
+    thr = last.threshold.values
+    assert np.isneginf(thr[0]) and np.all(np.diff(thr) > 0)
+    for i in range(1, L):  # every state of a level lies in its conditional set
+        assert np.all(last.g.values[i] > thr[i])
+    # the chosen performance is the T_ps_max one, recorded for every state
+    np.testing.assert_array_equal(last.g.values, last.g_T_ps_max.values)
+    assert list(last.n_runs.values[:L]) == [16] + [12] * (L - 1)
+    # every level-0 field is the inverse-CDF map of its recorded z ... for the last level too
+    perf = rare_study.SolverPerformance(tiny_cfg, 0)
+    alpha, inside = perf.fields(last.z.values)
+    assert inside.all() and np.all((alpha >= 0.55) & (alpha <= 0.99))
+    for v in last.variables.values():
+        assert "units" in v.attrs
+
+
+def test_level_is_bit_identical_whatever_the_batching(tiny_cfg, tiny_levels, monkeypatch):
+    from pipeline import rare_study
+
+    monkeypatch.setattr(rare_study, "BATCH", 5)
+    again = rare_study.run_level(tiny_cfg, 0, 1, tiny_levels[0])
+    np.testing.assert_array_equal(again.g.values, tiny_levels[1].g.values)
+    np.testing.assert_array_equal(again.g_front_probe.values, tiny_levels[1].g_front_probe.values)
+    np.testing.assert_array_equal(again.z.values, tiny_levels[1].z.values)
+
+
+def test_product(tiny_cfg, tiny_levels, tmp_path):
+    from pipeline import rare_study
+
+    f = tmp_path / "level.nc"
+    rare_study.write_netcdf(tiny_levels[-1], f, "float64")
+    prod = rare_study.rare_product(tiny_cfg, [f])
+    P = prod.P.values[0]
+    assert np.all(np.diff(P) <= 0) and np.all((P >= 0) & (P <= 1))
+    ok = P > 0
+    assert np.all(prod.P_lo.values[0][ok] <= P[ok]) and np.all(P[ok] <= prod.P_hi.values[0][ok])
+    assert int(prod.n_runs.values[0]) == int(tiny_levels[-1].n_runs.values.sum())
+    for name in ("P", "CoV", "P_lo", "P_hi", "n_runs", "level_threshold"):
+        assert name in prod and "units" in prod[name].attrs
+    assert prod.attrs["preset"] == "paper" and "rare_event" in prod.attrs["config"]
