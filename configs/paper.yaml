@@ -32,3 +32,15 @@ analysis:
   T_ig: [600.0, 650.0, 700.0, 750.0]      # K
   probe: {x: auto, t: 20.2e-6, follow_front: true}
 output: {fields: [alpha_s, p, T_ps, rate], dtype: float32}
+rare_event:                     # subset simulation, `snakemake --cores 2 rare` (pipeline/rare.py, rare_study.py)
+  method: subset                # Au & Beck 2001, pCN chains with adaptive scale (Papaioannou et al. 2015)
+  performance: T_ps_max         # max over bed cells and steps of T_ps | front_probe (front-following probe at t_h)
+  p0: 0.1                       # conditional probability of a level
+  n_per_level: 1000             # samples per level; p0 * n_per_level chains of 1/p0 states
+  max_levels: 10                # static job grid per sigma; levels after the stopping rule are copies
+  seed: null                    # null = monte_carlo.seed (spawn keys distinct from plain Monte Carlo)
+  targets:
+    T_ig: [600.0, 650.0, 700.0, 750.0, 800.0, 850.0, 900.0, 950.0, 1000.0, 1050.0, 1100.0, 1150.0, 1200.0,
+           1250.0, 1300.0, 1350.0, 1400.0, 1450.0, 1500.0, 1600.0, 1700.0, 1800.0, 1900.0, 2000.0, 2200.0,
+           2400.0, 2600.0, 2800.0, 3000.0, 3500.0, 4000.0, 4500.0, 5000.0]   # K; the curve's evaluation points
+    p_min: 1.0e-7               # levels stop once the next level's probability would be <= p_min

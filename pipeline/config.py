@@ -150,7 +150,7 @@ DEFAULTS: dict[str, Any] = {
         "n_per_level": 1000,
         "max_levels": 10,
         "seed": None,  # null = monte_carlo.seed; streams use spawn keys distinct from plain Monte Carlo
-        "targets": {"T_ig": [600.0 + 25.0 * k for k in range(25)], "p_min": 1.0e-7},
+        "targets": {"T_ig": [600.0 + 50.0 * k for k in range(89)], "p_min": 1.0e-7},  # 600..5000 K
     },
 }
 
