@@ -20,9 +20,9 @@ Papaioannou, Betz, Zwirglmaier & Straub 2015, "MCMC algorithms for subset simula
 41:89-103, Sec. 4.3 / Algorithm 5: the proposal v = rho u + s xi, xi ~ N(0, I), s = min(1, lambda),
 rho = sqrt(1 - s^2). It is reversible with respect to N(0, I), so a move is accepted exactly when
 g(v) > b (no density ratio), and its acceptance does not degrade with the dimension. (Papaioannou et al.
-scale s per component by the seeds' sample standard deviation, s_k = min(1, lambda sigma_k); with that
-choice the sum-of-exponentials test case of tests/test_rare.py came out biased low by a factor of about
-two at P = 3e-7 in 200 dimensions, so the unit scaling sigma_k = 1 is used.) The scale
+scale s per component by the seeds' sample standard deviation, s_k = min(1, lambda sigma_k); that choice
+failed the bias check of the sum-of-exponentials case in tests/test_rare.py, so the unit scaling
+sigma_k = 1 is used.) The scale
 lambda starts at 0.6 and is adapted towards the acceptance rate a* = 0.44 by
 log lambda <- log lambda + (a_hat - a*) / sqrt(i) (Papaioannou et al. eq. 27). Here all chains of a level
 advance together, one step at a time (one batched evaluation of g per step, which is what the solver's
