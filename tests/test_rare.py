@@ -287,3 +287,32 @@ def test_product(tiny_cfg, tiny_levels, tmp_path):
     for name in ("P", "CoV", "P_lo", "P_hi", "n_runs", "level_threshold"):
         assert name in prod and "units" in prod[name].attrs
     assert prod.attrs["preset"] == "paper" and "rare_event" in prod.attrs["config"]
+
+
+def test_rare_event_config_validation():
+    from pipeline.config import ConfigError, config_from_dict
+
+    cfg = config_from_dict({})
+    assert cfg.rare_event.p0 == 0.1 and cfg.rare_event.n_per_level == 1000
+    assert config_from_dict({"rare_event": None}).rare_event is None
+    with pytest.raises(ConfigError) as info:
+        config_from_dict({}, ["rare_event.p0=0.3", "rare_event.method=importance",
+                              "rare_event.targets.T_ig=[700.0, 600.0]", "rare_event.max_levels=0"])
+    errors = "\n".join(info.value.errors)
+    assert "rare_event.n_per_level: expected an integer n with p0 n a positive integer dividing n" in errors
+    assert "rare_event.method: expected one of 'subset', got 'importance'" in errors
+    assert "rare_event.targets.T_ig: expected a non-empty list of floats > 0, strictly increasing" in errors
+    assert "rare_event.max_levels: expected an integer >= 1, got 0" in errors
+
+
+def test_rare_cli_bad_input_exits_2(tmp_path, capsys):
+    from pipeline.cli import main
+
+    cfg = str(ROOT / "configs" / "quick.yaml")
+    assert main(["rare-level", cfg, "--sigma-index", "5", "--level", "0", "-o", str(tmp_path / "x.nc")]) == 2
+    assert main(["rare-level", cfg, "--sigma-index", "0", "--level", "1", "-o", str(tmp_path / "x.nc")]) == 2
+    assert main(["rare-level", cfg, "-s", "rare_event=null", "--sigma-index", "0", "--level", "0",
+                 "-o", str(tmp_path / "x.nc")]) == 2
+    err = capsys.readouterr().err
+    assert "--sigma-index: expected 0..1, got 5" in err and "--previous" in err
+    assert not (tmp_path / "x.nc").exists()
