@@ -135,12 +135,12 @@ rule rare_level:
         f"{OUT}/logs/rare_s{{s}}_l{{l}}.log",
     benchmark:
         f"{OUT}/benchmarks/rare_s{{s}}_l{{l}}.tsv"
-    threads: 1
+    threads: 2  # a level is a sequence of batches; threads split each batch's lanes (bits unchanged)
     conda:
         ENV
     shell:
-        "NUMBA_NUM_THREADS=1 hotspots rare-level {input.config} --sigma-index {wildcards.s} --level {wildcards.l} "
-        "{params.previous} -o {output} 2> {log}"
+        "NUMBA_NUM_THREADS={threads} hotspots rare-level {input.config} --sigma-index {wildcards.s} "
+        "--level {wildcards.l} --threads {threads} {params.previous} -o {output} 2> {log}"
 
 
 rule rare_product:
