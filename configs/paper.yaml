@@ -40,7 +40,7 @@ rare_event:                     # subset simulation, `snakemake --cores 2 rare` 
   max_levels: 10                # static job grid per sigma; levels after the stopping rule are copies
   seed: null                    # null = monte_carlo.seed (spawn keys distinct from plain Monte Carlo)
   targets:
-    T_ig: [600.0, 650.0, 700.0, 750.0, 800.0, 850.0, 900.0, 950.0, 1000.0, 1050.0, 1100.0, 1150.0, 1200.0,
-           1250.0, 1300.0, 1350.0, 1400.0, 1450.0, 1500.0, 1600.0, 1700.0, 1800.0, 1900.0, 2000.0, 2200.0,
-           2400.0, 2600.0, 2800.0, 3000.0, 3500.0, 4000.0, 4500.0, 5000.0]   # K; the curve's evaluation points
+    T_ig: [600.0, 625.0, 650.0, 675.0, 700.0, 725.0, 750.0, 775.0, 800.0, 825.0, 850.0, 875.0, 900.0,
+           925.0, 950.0, 975.0, 1000.0, 1100.0, 1200.0, 1300.0, 1400.0, 1500.0, 1600.0, 1700.0, 1800.0, 1900.0,
+           2000.0, 2250.0, 2500.0, 2750.0, 3000.0, 3250.0, 3500.0, 3750.0, 4000.0, 4250.0, 4500.0, 4750.0, 5000.0]   # K; the curve's evaluation points
     p_min: 1.0e-7               # levels stop once the next level's probability would be <= p_min
