@@ -55,13 +55,16 @@ STAGE_CODE = {
     "reduce": ("pipeline/reduce.py", "pipeline/stats.py"),
     "summarize": ("pipeline/reduce.py", "pipeline/sweep.py"),
     "figures": ("pipeline/figures.py", "pipeline/stats.py", "pipeline/sweep.py"),
+    "rare": ("solver/*.py", "pipeline/simulate.py", "pipeline/fields.py", "pipeline/rare.py",
+             "pipeline/rare_study.py", "pipeline/rare_figures.py"),
 }
 #: Config keys (dotted paths) a stage does not use; a change to only these does not rewrite its file.
 STAGE_IGNORES = {
-    "chunk": ("analysis.probe", "monte_carlo.max_failed_fraction"),
-    "reduce": (),
-    "summarize": (),
-    "figures": (),
+    "chunk": ("analysis.probe", "monte_carlo.max_failed_fraction", "rare_event"),
+    "reduce": ("rare_event",),
+    "summarize": ("rare_event",),
+    "figures": ("rare_event",),
+    "rare": ("monte_carlo.max_failed_fraction",),
 }
 _HEADER = "# hotspots stage {stage}: sha256 of the config part and code it uses: {digest}\n"
 
