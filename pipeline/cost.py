@@ -8,8 +8,10 @@ test suite checks the quick and a 400-cell study against it within 30 %):
   netCDF4) + ``FRAME_COPIES`` x the saved frames in float64 (``solver.integrate`` fills
   (fields, frames, x, realizations) float64; the NetCDF writer makes a transposed float32/float64 copy) +
   ``ACC_COPIES`` x the exact accumulators (``time_above``, ``longest_above`` and the running interval,
-  (T_ig, x, realizations) float64, and ``T_ps_max``);
-- **steps** per realization = t_end (|u_piston| + c_s) / (cfl dx) + frames, with c_s the solid's
+  (T_ig, x, realizations) float64, and ``T_ps_max``, ``T_ps_time_integral``, ``rate_time_integral``,
+  ``bed_time``, (x, realizations));  the saved fields are ``output.fields`` plus the always-saved ones
+  (``simulate.ALWAYS_SAVED``);
+- **steps** per realization = t_end (|u_piston| + c_s) / (cfl dx) + 1, with c_s the solid's
   stiffened-gas sound speed at the initial pressure (the fastest wave on these grids);
 - **CPU time** = grind time x cells x steps x realizations; the grind time is ``HOTSPOTS_GRIND_NS``
   (ns per cell per step per realization, for example ``whole_run_ns`` of ``hotspots bench`` on this
@@ -35,6 +37,8 @@ ACC_COMPRESSION = 0.5
 FILE_OVERHEAD_BYTES = 100_000
 PRODUCT_XT_VARS = 12
 DEFAULT_GRIND_NS = 58.0
+#: (x, realization) float64 accumulators of a chunk: T_ps_max, T_ps_time_integral, rate_time_integral, bed_time
+N_XR_ACCUMULATORS = 4
 
 
 def grind_ns() -> tuple[float, str]:
@@ -75,8 +79,8 @@ def steps_per_realization(cfg) -> int:
     speeds = [abs(s.velocity or 0.0) for s in (cfg.boundary.left, cfg.boundary.right)]
     if cfg.initial.type == "uniform":
         speeds.append(abs(cfg.initial.u or 0.0))
-    frames = _frames(cfg)
-    return int(cfg.time.t_end * (max(speeds) + c_s) / (cfg.model.cfl * cfg.dx)) + frames
+    # CFL steps; only the last step is cut (to land on t_end), the output times cut none
+    return int(cfg.time.t_end * (max(speeds) + c_s) / (cfg.model.cfl * cfg.dx)) + 1
 
 
 def _frames(cfg) -> int:
@@ -86,11 +90,13 @@ def _frames(cfg) -> int:
 def estimate(cfg) -> Estimate:
     """The cost of one (non-sweep) study."""
     nx, nt, nT = cfg.grid.cells, _frames(cfg), len(cfg.analysis.T_ig)
-    nf = len(cfg.output.fields)
+    from .simulate import ALWAYS_SAVED
+
+    nf = len(set(cfg.output.fields) | set(ALWAYS_SAVED))
     nr = min(cfg.monte_carlo.chunk_size, cfg.monte_carlo.realizations)
     n_sigma = len(cfg.porosity.sigma) if cfg.porosity is not None else 1
     frames64 = 8.0 * nf * nt * nx * nr
-    acc64 = 8.0 * (3 * nT + 2) * nx * nr
+    acc64 = 8.0 * (3 * nT + N_XR_ACCUMULATORS) * nx * nr
     peak = BASE_BYTES + FRAME_COPIES * frames64 + ACC_COPIES * acc64
     steps = steps_per_realization(cfg)
     g, _ = grind_ns()
@@ -98,9 +104,9 @@ def estimate(cfg) -> Estimate:
     realizations = cfg.monte_carlo.realizations if cfg.porosity is not None else 1
     cpu = g * 1e-9 * nx * steps * realizations * n_sigma
     chunk_file = (FIELD_COMPRESSION * _itemsize(cfg) * nf * nt * nx * nr
-                  + ACC_COMPRESSION * 8.0 * (2 * nT + 2) * nx * nr + FILE_OVERHEAD_BYTES)
+                  + ACC_COMPRESSION * 8.0 * (2 * nT + N_XR_ACCUMULATORS) * nx * nr + FILE_OVERHEAD_BYTES)
     per_r = (FIELD_COMPRESSION * _itemsize(cfg) * nf * nt * nx
-             + ACC_COMPRESSION * 8.0 * (2 * nT + 2) * nx)
+             + ACC_COMPRESSION * 8.0 * (2 * nT + N_XR_ACCUMULATORS) * nx)
     n_chunks = cfg.n_chunks() if cfg.porosity is not None else 1
     chunks_total = (per_r * realizations + FILE_OVERHEAD_BYTES * n_chunks) * n_sigma
     products = n_sigma * (PRODUCT_XT_VARS * 8.0 * nx * nt + FILE_OVERHEAD_BYTES) + FILE_OVERHEAD_BYTES

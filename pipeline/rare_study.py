@@ -10,7 +10,7 @@ P[inside] estimated from level 0 (whose samples are unconditioned).
 Performance functions (one is chosen by ``rare_event.performance``; both are recorded for every sample):
 
 - ``T_ps_max``: max over bed cells and all time steps of T_ps, the solver's exact per-step accumulator
-  ``T_ps_max``, leaving out the ``reduce.DROP_CELLS`` cells beside the piston as the pooled products do.
+  ``T_ps_max``, which only counts a cell while it holds bed material (inflow_fraction < 0.5, physics.md 6.4).
   (Bed material only: this must switch to the inflow tracer of issue 12 when it exists.)
 - ``front_probe``: the front-following probe of the products (physics.md 11): each realization's peak
   T_ps within +-2 cells of its own front at t_h, the front being where its alpha_s, scanned from the
@@ -50,7 +50,7 @@ RARE_TAG = 13
 BATCH = 128
 PERFORMANCES = ("T_ps_max", "front_probe")
 G_META = {
-    "T_ps_max": "max over bed cells (piston cells dropped) and all steps of T_ps",
+    "T_ps_max": "max over bed cells (inflow_fraction < 0.5) and all steps of T_ps",
     "front_probe": "peak T_ps within +-2 cells of the realization's own front at t_h",
 }
 
@@ -65,14 +65,15 @@ _FRONT_LEVEL: dict = {}
 
 def front_level(cfg) -> float:
     """alpha_s level of the front: halfway between the mean and the compacted alpha_s of the mean bed at t_h."""
-    from .reduce import DROP_CELLS
+    from .reduce import first_bed_cell
 
     key = cfg.to_yaml()
     if key not in _FRONT_LEVEL:
         alpha = np.full((cfg.grid.cells, 1), cfg.porosity.mean)
         out = _solve(cfg, alpha, threads=1)
         a_h = out["frames"][0, _probe_frame(cfg), :, 0]
-        _FRONT_LEVEL[key] = 0.5 * (cfg.porosity.mean + float(np.max(a_h[DROP_CELLS:])))
+        start = first_bed_cell(out["frames"][2, _probe_frame(cfg), :, 0])
+        _FRONT_LEVEL[key] = 0.5 * (cfg.porosity.mean + float(np.max(a_h[start:])))
     return _FRONT_LEVEL[key]
 
 
@@ -81,13 +82,13 @@ def _solve(cfg, alpha, threads):
 
     prm = solver_params(cfg)
     U = initial_state(cfg, prm, alpha)
-    ids = [FIELD_CODE["alpha_s"], FIELD_CODE["T_ps"]]
+    ids = [FIELD_CODE["alpha_s"], FIELD_CODE["T_ps"], FIELD_CODE["inflow_fraction"]]
     return integrate(U, output_times(cfg), prm, ids, np.asarray(cfg.analysis.T_ig, float), threads=threads)
 
 
 def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1) -> dict:
     """Both performance functions of the fields ``alpha`` (nx, R): dict of (R,) arrays and ``status``."""
-    from .reduce import DROP_CELLS, front_cell
+    from .reduce import first_bed_cell, front_cell
 
     nx, n = alpha.shape
     level = front_level(cfg)
@@ -99,11 +100,11 @@ def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1) -> dict:
         out = _solve(cfg, np.ascontiguousarray(alpha[:, sl]), threads)
         m = sl.stop - sl.start
         st = out["status"][:m]
-        tmax = out["T_ps_max"][DROP_CELLS:, :m].max(axis=0)
-        a_h, T_h = out["frames"][0, k_h, :, :m], out["frames"][1, k_h, :, :m]
+        tmax = out["T_ps_max"][:, :m].max(axis=0)  # the accumulator counts bed material only
+        a_h, T_h, f_h = (out["frames"][q, k_h, :, :m] for q in range(3))
         peak = np.full(m, -np.inf)
         for r in range(m):
-            c = front_cell(a_h[:, r], level)
+            c = front_cell(a_h[:, r], level, first_bed_cell(f_h[:, r]))
             if c >= 0 and st[r] == 0:
                 peak[r] = T_h[max(c - 2, 0):c + 3, r].max()
         res["T_ps_max"][sl] = np.where(st == 0, tmax, -np.inf)
@@ -368,8 +369,8 @@ def rare_product(cfg, level_files) -> xr.Dataset:
         "n_per_level": cfg.rare_event.n_per_level,
         "input_map": ("white noise: inverse-CDF map of the truncated normal marginal (exact law of the rejection sampler); "
                       "correlated fields: truncation as part of the event, P divided by the level-0 fraction inside the bounds"),
-        "bed_material": "T_ps_max over all cells but the first 2 beside the piston (reduce.DROP_CELLS); to switch to the "
-                        "inflow tracer of issue 12",
+        "bed_material": "T_ps_max counts a cell only while it holds bed material (inflow_fraction < 0.5); the front "
+                        "probe searches the front from the first bed cell",
         "interval": "log-normal: P exp(+-1.96 sqrt(log(1 + CoV^2)))",
     })
     return out
@@ -402,7 +403,6 @@ def plain_mc_dataset(cfg, sigma_index: int, start: int, count: int, threads: int
 
 def mc_exceedance(files, performance, T_ig) -> dict:
     """{sigma: (k, n, P, lo, hi)} from plain_mc files (g_<performance>) or Monte Carlo chunk files (T_ps_max)."""
-    from .reduce import DROP_CELLS
     from .stats import wilson_interval
 
     g_by_sigma: dict = {}
@@ -413,7 +413,7 @@ def mc_exceedance(files, performance, T_ig) -> dict:
                 g = ds[f"g_{performance}"].values
             elif performance == "T_ps_max" and "T_ps_max" in ds:
                 ok = ds.status.values == 0
-                g = np.where(ok, ds.T_ps_max.values[:, DROP_CELLS:].max(axis=1), -np.inf)
+                g = np.where(ok, ds.T_ps_max.values.max(axis=1), -np.inf)  # bed-only accumulator
             else:
                 continue
             g_by_sigma.setdefault(sig, []).append(g)

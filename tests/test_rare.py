@@ -234,12 +234,11 @@ def tiny_levels(tiny_cfg):
 def test_performance_is_the_accumulator_of_the_monte_carlo_chunks(tiny_cfg):
     """g_T_ps_max of a plain-MC realization is the chunk file's T_ps_max, maximised over the bed, bit for bit."""
     from pipeline import rare_study
-    from pipeline.reduce import DROP_CELLS
     from pipeline.simulate import chunk_dataset
 
     ds = rare_study.plain_mc_dataset(tiny_cfg, 0, 3, 5)
     ch = chunk_dataset(tiny_cfg, 0, 0).isel(realization=slice(3, 8))
-    np.testing.assert_array_equal(ds.g_T_ps_max.values, ch.T_ps_max.values[:, DROP_CELLS:].max(axis=1))
+    np.testing.assert_array_equal(ds.g_T_ps_max.values, ch.T_ps_max.values.max(axis=1))
     assert np.all(ds.status.values == 0)
 
 
