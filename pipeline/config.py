@@ -88,6 +88,10 @@ __all__ = [
 
 #: The default configuration (the ``paper`` study of design.md section 3 and physics.md section 11) as a
 #: nested dict of plain YAML values.  Treat it as read-only; the loader always works on a deep copy.
+#: Default F2 rate coefficient (docs/finite_rate.md): a choice, 30x the 0.01 of the authors' code comments,
+#: which gives a compaction front whose 10-90 % width is about 1 mm (a few grain diameters).
+DEFAULT_MU_ACC = 0.3
+
 DEFAULTS: dict[str, Any] = {
     "study": "paper",
     "preset": "paper",
@@ -97,6 +101,9 @@ DEFAULTS: dict[str, Any] = {
         "limiter": "minmod",
         "cfl": 0.5,
         "star_state": "isentrope",  # extension: isentrope | hugoniot (physics.md 4.2 option)
+        # F2 only (flow: finite_rate; docs/finite_rate.md): mu = mu_acc S_I/(Z_s + Z_g), or a fixed
+        # relaxation time tau (s) of p_s - p_g, which then replaces mu_acc
+        "compaction": {"mu_acc": DEFAULT_MU_ACC, "tau": None},
     },
     "materials": {
         "solid": {"gamma": 5.5, "p_inf": 3.1139e9, "cv": 1212.1, "rho": 1903.0},
@@ -164,7 +171,8 @@ _SIDE_KEYS = ("type", "velocity")
 _SCHEMA: dict[str, Any] = {
     "study": None,
     "preset": None,
-    "model": dict.fromkeys(("flow", "order", "limiter", "cfl", "star_state")),
+    "model": {**dict.fromkeys(("flow", "order", "limiter", "cfl", "star_state")),
+              "compaction": dict.fromkeys(("mu_acc", "tau"))},
     "materials": {"solid": dict.fromkeys(_PHASE_KEYS), "gas": dict.fromkeys(_PHASE_KEYS)},
     "configuration_energy": dict.fromkeys(("A", "m", "n", "alpha_s0")),
     "grid": dict.fromkeys(("length", "cells")),
@@ -454,10 +462,12 @@ class Model:
     limiter: str
     cfl: float
     star_state: str
+    mu_acc: float = DEFAULT_MU_ACC  # model.compaction.mu_acc (F2)
+    tau: float | None = None  # model.compaction.tau (F2): a fixed relaxation time (s), or None
 
     def to_dict(self) -> dict[str, Any]:
         return {"flow": self.flow, "order": self.order, "limiter": self.limiter, "cfl": self.cfl,
-                "star_state": self.star_state}
+                "star_state": self.star_state, "compaction": {"mu_acc": self.mu_acc, "tau": self.tau}}
 
 
 @dataclass(frozen=True)
@@ -1012,7 +1022,17 @@ def _check_model(ck: _Checker, v: Any) -> Model | None:
         _float(ck, d, "cfl", "model", 0.0, 1.0, hi_open=False),
         _choice(ck, d, "star_state", "model", STAR_STATES),
     )
-    return None if None in values else Model(*values)
+    mu_acc, tau = DEFAULT_MU_ACC, None
+    comp = d.get("compaction", _MISSING)
+    if comp is not _MISSING:
+        cd = ck.block(comp, "model.compaction", _SCHEMA["model"]["compaction"])
+        if cd is None:
+            return None
+        mu_acc = _float(ck, cd, "mu_acc", "model.compaction", 0.0, lo_open=False)
+        tau = _float(ck, cd, "tau", "model.compaction", 0.0, optional=True)
+        if mu_acc is None:
+            return None
+    return None if None in values else Model(*values, mu_acc=mu_acc, tau=tau)
 
 
 def _check_phase(ck: _Checker, v: Any, path: str) -> Phase | None:

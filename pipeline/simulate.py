@@ -38,14 +38,14 @@ class NumericalFailure(RuntimeError):
     """A deterministic run left the admissible set (exit code 3 at the CLI)."""
 
 
-IMPLEMENTED_FLOWS = ("kapila",)
+IMPLEMENTED_FLOWS = ("kapila", "finite_rate")
 
 
 def solver_params(cfg) -> Params:
     """Flat solver parameters from a Config."""
     if cfg.model.flow not in IMPLEMENTED_FLOWS:
         raise ConfigError(f"model.flow: {cfg.model.flow!r} is not implemented yet (available: "
-                          f"{', '.join(IMPLEMENTED_FLOWS)}); F1/F2 are planned (physics.md 1.2, 1.3)")
+                          f"{', '.join(IMPLEMENTED_FLOWS)}); F1 is planned (physics.md 1.2)")
     m = cfg.materials
     ce = cfg.configuration_energy
     ref_p, ref_rho = reference_state(cfg)
@@ -59,6 +59,8 @@ def solver_params(cfg) -> Params:
         conductivity=cfg.hotspot.conductivity, n_prof=float(cfg.hotspot.profile_exponent),
         p_ref=ref_p, rho_s_ref=ref_rho, Z=cfg.reaction.Z, T_act=cfg.reaction.T_activation,
         prefactor=S.PREFACTOR_CODES[cfg.reaction.prefactor],
+        flow=S.FLOW_CODES[cfg.model.flow], mu_acc=float(cfg.model.mu_acc),
+        inv_tau=(1.0 / cfg.model.tau) if cfg.model.tau else 0.0,
     )
 
 
@@ -116,6 +118,28 @@ def initial_state(cfg, prm: Params, alpha_s=None) -> np.ndarray:
     return conserved_state(alpha_s, rho_s, rho_g, ini.u, ini.p, n_pores, prm)
 
 
+def initial_relaxation_time(cfg) -> float:
+    """tau = 1/(mu (rho_s c_s^2/alpha_s + rho_g c_g^2/alpha_g)) of the undisturbed bed (s) under F2's law
+    (physics.md 1.3), or the configured model.compaction.tau."""
+    if cfg.model.tau:
+        return float(cfg.model.tau)
+    m = cfg.materials
+    ini = cfg.initial
+    if ini.type == "riemann":
+        a, p, rs, rg = ini.right.alpha_s, ini.right.p, ini.right.rho_s, ini.right.rho_g
+    else:
+        a, p = (cfg.porosity.mean if cfg.porosity is not None else ini.alpha_s), ini.p
+        rs = ini.rho_s if ini.rho_s is not None else m.solid.rho
+        rg = ini.rho_g if ini.rho_g is not None else m.gas.rho
+    n_pores = pore_number_density(cfg)
+    ag = 1.0 - a
+    s_i = (4.0 * math.pi * n_pores) ** (1.0 / 3.0) * (3.0 * ag) ** (2.0 / 3.0)
+    c1, c2 = m.solid.gamma * (p + m.solid.p_inf), m.gas.gamma * (p + m.gas.p_inf)
+    mu = cfg.model.mu_acc * s_i / (math.sqrt(c1 * rs) + math.sqrt(c2 * rg))
+    k = mu * (c1 / a + c2 / ag)
+    return 1.0 / k if k > 0 else math.inf
+
+
 def energy_budget(cfg) -> float:
     """Internal energy per unit mass that the shock delivers, u_p^2/2 (physics.md 11), or the configured value."""
     b = cfg.hotspot.energy_budget
@@ -157,6 +181,11 @@ def _attrs(cfg, title):
         "study": cfg.study,
         "config": cfg.to_yaml(),
         "seed": int(cfg.monte_carlo.seed),
+        "flow": cfg.model.flow,
+        # F2's rate (docs/finite_rate.md), recorded in every output whatever the flow
+        "compaction_mu_acc": float(cfg.model.mu_acc),
+        "compaction_tau": float(cfg.model.tau) if cfg.model.tau else "none (from mu_acc)",
+        "compaction_tau_initial": initial_relaxation_time(cfg),
     }
 
 

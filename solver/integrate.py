@@ -19,7 +19,8 @@ from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD,
 from .vmath import log
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
 from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
-                    NPRIM, NVAR, TRACKED, VECTOR_LANES, W_A, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
+                    FLOW_FINITE_RATE, NPRIM, NVAR, TRACKED, VECTOR_LANES, W_A, W_DP, W_EHS, W_NG, W_P, W_RG,
+                    W_RS, W_U)
 
 __all__ = ["TRACKED", "integrate", "integrate_block"]
 
@@ -81,6 +82,7 @@ def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_ab
     noise = ROUNDOFF_COMPRESSION / prm.dx
     n_prof = prm.n_prof
     hot = prm.hotspot == 1
+    finite = prm.flow == FLOW_FINITE_RATE
     g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
     T_c = hs[HS_TC]
     Tps = hs[HS_TPS]
@@ -101,7 +103,9 @@ def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_ab
         c = j + NG
         n_hot = 0
         for r in range(nl):
-            tc = hugoniot_temperature(W[W_P][c, r], prm.p_ref, prm.rho_s_ref, g1, pi1, prm.cv1)
+            # the solid's own pressure p_s = P + alpha_g dp (P under F0, where dp = 0)
+            p_s = W[W_P][c, r] + (1.0 - W[W_A][c, r]) * W[W_DP][c, r]
+            tc = hugoniot_temperature(p_s, prm.p_ref, prm.rho_s_ref, g1, pi1, prm.cv1)
             T_c[r] = tc
             Tps[r] = tc
             e_hs = W[W_EHS][c, r]
@@ -121,9 +125,11 @@ def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_ab
                 s, ls = clipped_log_one_minus(a, log_ag)
                 beta = configuration_pressure_log(a, rs, s, ls, prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0)
                 beta_cache[j, r] = beta
-                # Rdot = -R (d_x u/3)(1 - K/alpha_g), positive exactly under compaction (physics.md 5.2)
+                # Rdot = -R (d_x u/3)(1 - K/alpha_g), positive exactly under compaction (physics.md 5.2); under
+                # F2 ``div`` holds D ln R^3/Dt of the finite-rate law itself (scheme._update_cell_finite)
                 d = div[j, r]
-                rd = -R[r] * d * THIRD * radius_rate_factor(a, W[W_P][c, r], g1, pi1, g2, pi2)
+                fac = 1.0 if finite else radius_rate_factor(a, W[W_P][c, r], g1, pi1, g2, pi2)
+                rd = -R[r] * d * THIRD * fac
                 # the same compaction test as the E_hs source (scheme._update_cell): round-off jumps are not
                 # compaction (hotspot.ROUNDOFF_COMPRESSION), so the flux condition and the energy constraint
                 # of physics.md 5.5 see one source
@@ -200,7 +206,7 @@ def record_frame(frames, kf, field_ids, W, T_ps, status, prm, r_out, n):
                 elif fid == F_P:
                     v = W[W_P][c, r]
                 elif fid == F_T_S:
-                    v = temperature(rs, W[W_P][c, r], prm.g1, prm.pi1, prm.cv1)
+                    v = temperature(rs, W[W_P][c, r] + (1.0 - a) * W[W_DP][c, r], prm.g1, prm.pi1, prm.cv1)
                 elif fid == F_T_PS:
                     v = T_ps[j, r]
                 elif fid == F_RATE:

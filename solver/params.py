@@ -32,3 +32,6 @@ class Params(NamedTuple):
     Z: float  # Arrhenius prefactor (1/s)
     T_act: float  # activation temperature (K)
     prefactor: int  # 0 gas mass fraction, 1 solid mass fraction
+    flow: int = 0  # state.FLOW_INSTANT (F0) or state.FLOW_FINITE_RATE (F2)
+    mu_acc: float = 0.0  # F2: mu = mu_acc S_I/(Z_s + Z_g) (physics.md 1.3)
+    inv_tau: float = 0.0  # F2: > 0 replaces the state-dependent rate by a fixed relaxation time 1/inv_tau

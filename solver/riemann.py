@@ -84,16 +84,28 @@ def hllc_flux(aL, rsL, rgL, uL, pL, ngL, ehL, aR, rsR, rgR, uR, pR, ngR, ehR, g1
 @njit(**INLINE)
 def hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2, pi2):
     """(rho_L, rho_R, S_L, S_R): the mixture densities and the Davis estimates of the outer waves."""
+    return hllc_outer_waves_dp(aL, rsL, rgL, uL, pL, 0.0, aR, rsR, rgR, uR, pR, 0.0, g1, pi1, g2, pi2)
+
+
+@njit(**INLINE)
+def hllc_outer_waves_dp(aL, rsL, rgL, uL, pL, dpL, aR, rsR, rgR, uR, pR, dpR, g1, pi1, g2, pi2):
+    """``hllc_outer_waves`` of states out of pressure equilibrium: p is the mixture stress
+    P = alpha_s p_s + alpha_g p_g and dp = p_s - p_g, so p_s = P + alpha_g dp, p_g = P - alpha_s dp (F2,
+    physics.md 1.3).  dp = 0 gives the same bits as the equilibrium form."""
     ars_L = aL * rsL
     arg_L = (1.0 - aL) * rgL
     rho_L = ars_L + arg_L
     ars_R = aR * rsR
     arg_R = (1.0 - aR) * rgR
     rho_R = ars_R + arg_R
-    # frozen sound speeds c_f^2 = sum a_k g_k (p + pi_k)/rho (frozen_sound_speed), one division for both
+    psL = pL + (1.0 - aL) * dpL
+    pgL = pL - aL * dpL
+    psR = pR + (1.0 - aR) * dpR
+    pgR = pR - aR * dpR
+    # frozen sound speeds c_f^2 = sum a_k g_k (p_k + pi_k)/rho (frozen_sound_speed), one division for both
     inv_rr = 1.0 / (rho_L * rho_R)
-    cL = math.sqrt((aL * g1 * (pL + pi1) + (1.0 - aL) * g2 * (pL + pi2)) * (rho_R * inv_rr))
-    cR = math.sqrt((aR * g1 * (pR + pi1) + (1.0 - aR) * g2 * (pR + pi2)) * (rho_L * inv_rr))
+    cL = math.sqrt((aL * g1 * (psL + pi1) + (1.0 - aL) * g2 * (pgL + pi2)) * (rho_R * inv_rr))
+    cR = math.sqrt((aR * g1 * (psR + pi1) + (1.0 - aR) * g2 * (pgR + pi2)) * (rho_L * inv_rr))
     return rho_L, rho_R, min(uL - cL, uR - cR), max(uL + cL, uR + cR)
 
 
@@ -133,21 +145,33 @@ def hllc_star_flux(a, rs, rg, u, p, ng, eh, S, star, sM, inv_SsM, ratio, log_rat
     """The physical flux of the upwind side K (primitives a .. eh, wave speed S), or its star flux
     F* = F + S (U* - U) where ``star`` (physics.md 4.2); ``ratio`` = rho_K*/rho_K, ``log_ratio`` its
     logarithm."""
+    return hllc_star_flux_dp(a, rs, rg, u, p, 0.0, ng, eh, S, star, sM, inv_SsM, ratio, log_ratio, g1, pi1,
+                             g2, pi2, hugoniot)
+
+
+@njit(**INLINE)
+def hllc_star_flux_dp(a, rs, rg, u, p, dp, ng, eh, S, star, sM, inv_SsM, ratio, log_ratio, g1, pi1, g2,
+                      pi2, hugoniot):
+    """``hllc_star_flux`` of a state out of pressure equilibrium (F2): ``p`` is the mixture stress
+    P = alpha_s p_s + alpha_g p_g (momentum and energy fluxes, contact), ``dp`` = p_s - p_g; each phase's
+    energy and star state follow its own pressure.  dp = 0 gives the same bits as the equilibrium form."""
     ig1 = 1.0 / (g1 - 1.0)  # loop-invariant reciprocals: multiplications instead of divisions per face
     ig2 = 1.0 / (g2 - 1.0)
+    ps = p + (1.0 - a) * dp
+    pg = p - a * dp
     # upwind side of the contact: its phase and total energies
     ars = a * rs
     arg = (1.0 - a) * rg
     rho = ars + arg
-    ares = a * (p + g1 * pi1) * ig1
-    areg = (1.0 - a) * (p + g2 * pi2) * ig2
+    ares = a * (ps + g1 * pi1) * ig1
+    areg = (1.0 - a) * (pg + g2 * pi2) * ig2
     rE = ares + areg + 0.5 * rho * u * u
 
     # star region on the upwind side of the contact
     p_star = p + rho * (u - S) * (u - sM)
     rE_star = ((S - u) * rE - p * u + p_star * sM) * inv_SsM
-    es = _star_phase_energy(a, p, ratio, log_ratio, g1, pi1, hugoniot)
-    eg = _star_phase_energy(1.0 - a, p, ratio, log_ratio, g2, pi2, hugoniot)
+    es = _star_phase_energy(a, ps, ratio, log_ratio, g1, pi1, hugoniot)
+    eg = _star_phase_energy(1.0 - a, pg, ratio, log_ratio, g2, pi2, hugoniot)
 
     # physical flux of the upwind side, or the star flux
     f_ars = ars * ratio * sM if star else ars * u

@@ -33,10 +33,11 @@ from .configuration import configuration_constants, configuration_pressure_c
 from .flags import ALLOCATING, INLINE, KERNEL
 from .hotspot import ROUNDOFF_COMPRESSION, compaction_heating
 from .relaxation import relaxed_pressure_e
-from .riemann import hllc_contact, hllc_outer_waves, hllc_star_flux, hllc_upwind
+from .finite_rate import relax_finite
+from .riemann import hllc_contact, hllc_outer_waves_dp, hllc_star_flux_dp, hllc_upwind
 from .state import (A_S, AREG, ARES, ARG, ARS, BC_PISTON, BC_TRANSMISSIVE, BC_WALL, EHS, ENE, FAIL_ALPHA,
-                    FAIL_NAN, FAIL_PRESSURE, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A, W_EHS, W_NG, W_P,
-                    W_RG, W_RS, W_U)
+                    FAIL_NAN, FAIL_PRESSURE, FLOW_FINITE_RATE, MOM, NG, NGP, NPRIM, NVAR, OK, TRACKED, W_A,
+                    W_DP, W_EHS, W_NG, W_P, W_RG, W_RS, W_U)
 from .vmath import log, pick
 
 # rows of the face-flux buffers (NFLUX arrays of (faces, lanes)): the NVAR fluxes (row A_S holds
@@ -135,14 +136,15 @@ def relax_cell_from(a1, ars, arg, mom, ene, ares, areg, pr, g1, pi1, g2, pi2):
 
 @njit(**INLINE)
 def _store_relaxed(U, W, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rho, inv_ars, cf, skip, fcode,
-                   fcell, skips, smax):
+                   fcell, skips, smax, dp):
     """Book-keeping of the relaxation of cell c (interior index j) in lane r, shared by relax_all and the
     time steps.
 
     The lane's first failure (``fcode``, ``fcell``) and its energy-reset skips are recorded.  Where the
     lane steps (``m``), has not failed yet and relaxes admissibly, the relaxed alpha_s and phase energies
     go into U (which holds the unrelaxed state otherwise), its primitives into W (which keeps the old
-    primitives otherwise) and its wave speed |u| + c_f into the running maximum ``smax``.
+    primitives otherwise) and its wave speed |u| + c_f into the running maximum ``smax``.  ``p`` is the
+    mixture stress and ``dp`` = p_s - p_g (0 under instantaneous relaxation).
     """
     prev = fcode[r]
     first_fail = prev == OK and code != OK
@@ -158,6 +160,7 @@ def _store_relaxed(U, W, c, j, r, m, code, a1n, p, ares, areg, u, rs, rg, inv_rh
     W[W_RG][c, r] = rg if ok else W[W_RG][c, r]
     W[W_U][c, r] = u if ok else W[W_U][c, r]
     W[W_P][c, r] = p if ok else W[W_P][c, r]
+    W[W_DP][c, r] = dp if ok else W[W_DP][c, r]
     W[W_NG][c, r] = U[NGP][c, r] * inv_rho if ok else W[W_NG][c, r]
     W[W_EHS][c, r] = U[EHS][c, r] * inv_ars if ok else W[W_EHS][c, r]
     s = abs(u) + cf
@@ -187,7 +190,7 @@ def relax_all(U, W, smax, mask, status, fail_cell, fail_time, t, skips, fcode, f
                 U[A_S][i, r], ars, arg, U[MOM][i, r], U[ENE][i, r], U[ARES][i, r], U[AREG][i, r],
                 g1, pi1, g2, pi2)
             _store_relaxed(U, W, i, i - NG, r, mask[r], code, a1n, p, ares_n, areg_n, u, rs, rg, inv_rho,
-                           inv_ars, cf, skip, fcode, fcell, skips, smax)
+                           inv_ars, cf, skip, fcode, fcell, skips, smax, 0.0)
     for r in range(nl):
         if mask[r] and fcode[r] != OK:
             _fail(status, fail_cell, fail_time, r, fcode[r], fcell[r], t[r])
@@ -213,6 +216,7 @@ def _fill_side(W, inner0, inner1, ghost0, ghost1, bc, v):
     _copy_ghosts(W[W_P], inner0, inner1, ghost0, ghost1, tr)
     _copy_ghosts(W[W_NG], inner0, inner1, ghost0, ghost1, tr)
     _copy_ghosts(W[W_EHS], inner0, inner1, ghost0, ghost1, tr)
+    _copy_ghosts(W[W_DP], inner0, inner1, ghost0, ghost1, tr)
     if bc == BC_WALL or bc == BC_PISTON:
         # mirror ghosts, u_ghost = 2 v - u: HLLC then gives S_M = v on the boundary face (physics.md 4.5)
         vv = v if bc == BC_PISTON else 0.0
@@ -281,6 +285,7 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
     prev = 1 - cur
     w_a, w_rs, w_rg, w_u, w_p, w_ng, w_eh = W[W_A], W[W_RS], W[W_RG], W[W_U], W[W_P], W[W_NG], W[W_EHS]
     s_a, s_rs, s_rg, s_u, s_p, s_ng, s_eh = S[W_A], S[W_RS], S[W_RG], S[W_U], S[W_P], S[W_NG], S[W_EHS]
+    w_dp, s_dp = W[W_DP], S[W_DP]
     sl, sr, rl, rr = HW[HW_SL], HW[HW_SR], HW[HW_RL], HW[HW_RR]
     nl = w_a.shape[1]
     for r in range(nl):
@@ -298,10 +303,13 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
                                                               s_ng[prev, r], second, vanleer)
         WL[W_EHS][r], WR[W_EHS][r], s_eh[cur, r] = _reconstruct(w_eh[c - 1, r], w_eh[c, r], w_eh[c + 1, r],
                                                                 s_eh[prev, r], second, vanleer)
+        dpL, dpR, s_dp[cur, r] = _reconstruct(w_dp[c - 1, r], w_dp[c, r], w_dp[c + 1, r], s_dp[prev, r],
+                                              second, vanleer)
         WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r] = aL, rsL, rgL, uL, pL
         WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r] = aR, rsR, rgR, uR, pR
-        rl[r], rr[r], sl[r], sr[r] = hllc_outer_waves(aL, rsL, rgL, uL, pL, aR, rsR, rgR, uR, pR, g1, pi1, g2,
-                                                      pi2)
+        WL[W_DP][r], WR[W_DP][r] = dpL, dpR
+        rl[r], rr[r], sl[r], sr[r] = hllc_outer_waves_dp(aL, rsL, rgL, uL, pL, dpL, aR, rsR, rgR, uR, pR, dpR,
+                                                         g1, pi1, g2, pi2)
 
 
 @njit(**INLINE)
@@ -361,12 +369,13 @@ def _face_fluxes(WL, WR, F, HW, cur, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
         HW[HW_K + W_P][r] = pL if lf else pR
         HW[HW_K + W_NG][r] = pick(lf, WL[W_NG][r], WR[W_NG][r])
         HW[HW_K + W_EHS][r] = pick(lf, WL[W_EHS][r], WR[W_EHS][r])
+        HW[HW_K + W_DP][r] = pick(lf, WL[W_DP][r], WR[W_DP][r])
     for r in range(nl):
         lg[r] = log(ratio[r])
     for r in range(nl):
-        fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_star_flux(
+        fa, f1, f2, f3, f4, f5, f6, f7, f8, us = hllc_star_flux_dp(
             HW[HW_K + W_A][r], HW[HW_K + W_RS][r], HW[HW_K + W_RG][r], HW[HW_K + W_U][r], HW[HW_K + W_P][r],
-            HW[HW_K + W_NG][r], HW[HW_K + W_EHS][r], sk[r], star[r] > 0.0, sm[r], inv[r], ratio[r], lg[r],
+            HW[HW_K + W_DP][r], HW[HW_K + W_NG][r], HW[HW_K + W_EHS][r], sk[r], star[r] > 0.0, sm[r], inv[r], ratio[r], lg[r],
             g1, pi1, g2, pi2, hugoniot)
         F[A_S][cur, r] = fa
         F[ARS][cur, r] = f1
@@ -432,6 +441,7 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     inv_dx = 1.0 / prm.dx
     hugoniot = prm.star == 1
     hot = prm.hotspot == 1
+    finite = prm.flow == FLOW_FINITE_RATE
     first = w0 == 0.0
     # the stage-averaged divergence of the Heun stage (a run-time flag: a literal True/False argument
     # would make Numba compile the whole stage twice)
@@ -474,7 +484,7 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
         _update_cell(Un, Us, W, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
                      div_prev, div_out, average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot,
                      prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok,
-                     HW[HW_RATIO])  # the HLLC scratch is free during the cell sweep
+                     HW, finite, prm.mu_acc, prm.inv_tau)  # the HLLC scratch is free during the cell sweep
     for r in range(nl):
         if mask[r]:
             smax[r] = smx[r]
@@ -500,6 +510,7 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_
         du = us[fr, r] - us[fl, r]
         a = W[W_A][c, r]
         p = W[W_P][c, r]
+        dp = W[W_DP][c, r]
         dtr = dt[r]
         # semi-discrete right-hand side (physics.md 4.2) and the RK combination
         L_a = -(F[A_S][fr, r] - F[A_S][fl, r] - a * du) * inv_dx
@@ -507,8 +518,9 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_
         L_arg = -(F[ARG][fr, r] - F[ARG][fl, r]) * inv_dx
         L_mom = -(F[MOM][fr, r] - F[MOM][fl, r]) * inv_dx
         L_ene = -(F[ENE][fr, r] - F[ENE][fl, r]) * inv_dx
-        L_ares = -(F[ARES][fr, r] - F[ARES][fl, r] + a * p * du) * inv_dx
-        L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * p * du) * inv_dx
+        # alpha_k p_k d_x u with p_s = P + alpha_g dp, p_g = P - alpha_s dp (dp = 0 under F0: the same bits)
+        L_ares = -(F[ARES][fr, r] - F[ARES][fl, r] + a * (p + (1.0 - a) * dp) * du) * inv_dx
+        L_areg = -(F[AREG][fr, r] - F[AREG][fl, r] + (1.0 - a) * (p - a * dp) * du) * inv_dx
         L_ng = -(F[NGP][fr, r] - F[NGP][fl, r]) * inv_dx
         L_ehs = -(F[EHS][fr, r] - F[EHS][fl, r]) * inv_dx + heat[r]
         m = mask[r]
@@ -527,10 +539,17 @@ def _rk_cell(Un, Us, W, c, fl, fr, w0, w1, first, dt, mask, F, heat, inv_dx, pr_
 @njit(**INLINE)
 def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out, average_div, F,
                  heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B, g0, dg0, g1, pi1, g2, pi2,
-                 beta_cache, beta_ok, pr_row):
+                 beta_cache, beta_ok, hw, finite, mu_acc, inv_tau):
     """Update and relax cell c of every lane from its face fluxes F[.][fl] (left) and F[.][fr] (right),
-    in place in Us and W (stage); the stage's input state is Un (``first``) or Us.  ``pr_row`` (lanes) is
-    scratch."""
+    in place in Us and W (stage); the stage's input state is Un (``first``) or Us.  ``hw`` (the HLLC
+    scratch rows of lanes) is scratch.  ``finite``: the finite-rate relaxation of F2 (_update_cell_finite)
+    instead of the instantaneous one."""
+    pr_row = hw[HW_RATIO]
+    if finite:
+        _update_cell_finite(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out,
+                            average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B,
+                            g0, dg0, g1, pi1, g2, pi2, hw, mu_acc, inv_tau)
+        return
     nl = dt.shape[0]
     us = F[F_USTAR]
     noise = ROUNDOFF_COMPRESSION * inv_dx
@@ -572,7 +591,81 @@ def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_pr
         code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip = relax_cell_from(
             n_a, n_ars, n_arg, n_mom, n_ene, n_ares, n_areg, pr_row[r], g1, pi1, g2, pi2)
         _store_relaxed(Us, W, c, j, r, mask[r], code, a1n, pn, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars,
-                       cf, skip, fcode, fcell, skips, smx)
+                       cf, skip, fcode, fcell, skips, smx, 0.0)
+
+
+# scratch rows of _update_cell_finite inside the HLLC scratch (free during the cell sweep; HW_RATIO holds
+# the equilibrium pressure)
+_FR_ROWS = (HW_SM, HW_INV, HW_S, HW_STAR, HW_LOG, HW_SL, HW_SR, HW_RL, HW_RR, HW_K, HW_K + 1, HW_K + 2,
+            HW_K + 3)
+
+
+@njit(**INLINE)
+def _update_cell_finite(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_prev, div_out,
+                        average_div, F, heat, dv, fcode, fcell, smx, smax, inv_dx, hot, A_B, m_B, n_B, a0_B,
+                        g0, dg0, g1, pi1, g2, pi2, hw, mu_acc, inv_tau):
+    """_update_cell under F2 (physics.md 1.3, docs/finite_rate.md): the update of physics.md 4.2, then
+    the finite-rate relaxation over the stage (finite_rate.relax_finite), then the pore-wall heating.
+
+    The compaction rate of the hot-spot model is the relaxation's own: over the stage,
+    D alpha_s/Dt = d_alpha/(w1 dt) (w1 dt is the weight of this stage's update in the step), and
+    q = D ln R_g^3/Dt = d_x u - (D alpha_s/Dt)/alpha_g (R_g^3 = 3 alpha_g/(4 pi N_g), D ln N_g/Dt = -d_x u).
+    The E_hs source beta_s Rdot 4 pi R_g^2 N_g = -beta_s alpha_g q (where q < 0, beyond round-off) enters
+    the stage with weight w1 dt, and q (stage-averaged like the divergence of F0) goes to ``div_out``,
+    from which integrate.hotspot_step forms Rdot = -R_g q/3: one value feeds both (physics.md 5.2, 5.5).
+    """
+    nl = dt.shape[0]
+    us = F[F_USTAR]
+    noise = ROUNDOFF_COMPRESSION * inv_dx
+    pr_row = hw[HW_RATIO]
+    for r in range(nl):
+        d = (us[fr, r] - us[fl, r]) * inv_dx
+        dv[r] = d
+        heat[r] = 0.0
+    if first:
+        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, True, dt, mask, F, heat, inv_dx, pr_row, g1, pi1, g2, pi2)
+    else:
+        _rk_cell(Un, Us, W, c, fl, fr, w0, w1, False, dt, mask, F, heat, inv_dx, pr_row, g1, pi1, g2, pi2)
+    second = not first
+    n_compressed = 0
+    for r in range(nl):
+        code, a1n, P, dp, ares_n, areg_n, u, rs, rg, inv_rho, inv_ars, cf, skip, da = relax_finite(
+            Us[A_S][c, r], Us[ARS][c, r], Us[ARG][c, r], Us[MOM][c, r], Us[ENE][c, r], Us[ARES][c, r],
+            Us[AREG][c, r], Us[NGP][c, r], pr_row[r], dt[r], second, mu_acc, inv_tau, g1, pi1, g2, pi2)
+        hw[_FR_ROWS[0]][r] = float(code)
+        hw[_FR_ROWS[1]][r] = a1n
+        hw[_FR_ROWS[2]][r] = P
+        hw[_FR_ROWS[3]][r] = dp
+        hw[_FR_ROWS[4]][r] = ares_n
+        hw[_FR_ROWS[5]][r] = areg_n
+        hw[_FR_ROWS[6]][r] = u
+        hw[_FR_ROWS[7]][r] = rs
+        hw[_FR_ROWS[8]][r] = rg
+        hw[_FR_ROWS[9]][r] = inv_rho
+        hw[_FR_ROWS[10]][r] = inv_ars
+        hw[_FR_ROWS[11]][r] = cf
+        hw[_FR_ROWS[12]][r] = 1.0 if skip else 0.0
+        m = mask[r]
+        wdt = w1 * dt[r]
+        q = dv[r] - da / (wdt * (1.0 - W[W_A][c, r]))
+        q = q if m else 0.0
+        dv[r] = q
+        div_out[j, r] = 0.5 * (div_prev[j, r] + q) if average_div else q
+        n_compressed += 1 if q < -noise * smax[r] else 0
+    if hot and n_compressed > 0:
+        for r in range(nl):
+            a = W[W_A][c, r]
+            beta = configuration_pressure_c(a, W[W_RS][c, r], A_B, m_B, n_B, a0_B, g0, dg0)
+            q = dv[r]
+            h = -beta * (1.0 - a) * q
+            add = mask[r] and q < -noise * smax[r]
+            e = Us[EHS][c, r]
+            Us[EHS][c, r] = e + (w1 * dt[r]) * h if add else e
+    for r in range(nl):
+        _store_relaxed(Us, W, c, j, r, mask[r], int(hw[_FR_ROWS[0]][r]), hw[_FR_ROWS[1]][r], hw[_FR_ROWS[2]][r],
+                       hw[_FR_ROWS[4]][r], hw[_FR_ROWS[5]][r], hw[_FR_ROWS[6]][r], hw[_FR_ROWS[7]][r],
+                       hw[_FR_ROWS[8]][r], hw[_FR_ROWS[9]][r], hw[_FR_ROWS[10]][r], hw[_FR_ROWS[11]][r],
+                       hw[_FR_ROWS[12]][r] > 0.0, fcode, fcell, skips, smx, hw[_FR_ROWS[3]][r])
 
 
 @njit(**ALLOCATING)
@@ -587,7 +680,7 @@ def conserved_buffers(nxg, nl):
 def primitive_buffers(nxg, nl):
     """Primitives of one lane block: NPRIM separate (x, lane) arrays in ``state.py`` order."""
     return (np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)),
-            np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)))
+            np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)), np.zeros((nxg, nl)))
 
 
 @njit(**ALLOCATING)
@@ -598,10 +691,12 @@ def face_buffers(nx, nl):
     F = (np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)),
          np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)), np.zeros((nf, nl)))
     S = (np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)),
-         np.zeros((2, nl)), np.zeros((2, nl)))
-    WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
-    WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+         np.zeros((2, nl)), np.zeros((2, nl)), np.zeros((2, nl)))
+    WL = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+          np.zeros(nl))
+    WR = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+          np.zeros(nl))
     HW = (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
           np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
-          np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
+          np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
     return F, S, WL, WR, HW

@@ -21,7 +21,10 @@ EHS       alpha_s rho_s E_hs, hot-spot heat (solid-mass weighted)    J m-3
 ========  =========================================================  =========
 
 Primitive state ``W`` (what MUSCL reconstructs, physics.md 4.4): alpha_s, rho_s, rho_g, u, p and the
-specific scalars n_g = N_g/rho (pores per kg) and E_hs (J per kg of solid).
+specific scalars n_g = N_g/rho (pores per kg) and E_hs (J per kg of solid), then the pressure
+disequilibrium dp = p_s - p_g.  ``p`` is the mixture stress P = alpha_s p_s + alpha_g p_g, so the phase
+pressures are p_s = P + alpha_g dp and p_g = P - alpha_s dp; under instantaneous relaxation (F0) dp = 0
+and p_s = p_g = P exactly (docs/finite_rate.md).
 """
 
 NG = 2  # ghost cells per side (MUSCL needs two)
@@ -58,7 +61,8 @@ W_U = 3
 W_P = 4
 W_NG = 5
 W_EHS = 6
-NPRIM = 7
+W_DP = 7  # p_s - p_g: 0 under instantaneous relaxation (F0), finite under F2 (physics.md 1.3)
+NPRIM = 8
 
 # realization status codes (0 = ok); the reason strings are in STATUS_REASONS
 OK = 0
@@ -95,3 +99,9 @@ BOUNDARY_CODES = {"piston": BC_PISTON, "wall": BC_WALL, "transmissive": BC_TRANS
 LIMITER_CODES = {"minmod": 0, "vanleer": 1}
 STAR_CODES = {"isentrope": 0, "hugoniot": 1}
 PREFACTOR_CODES = {"gas_mass_fraction": 0, "solid_mass_fraction": 1}
+
+# flow models (params.Params.flow): instantaneous pressure relaxation (F0, physics.md 4.3) or the
+# finite-rate compaction law of F2 (physics.md 1.3, docs/finite_rate.md)
+FLOW_INSTANT = 0
+FLOW_FINITE_RATE = 2
+FLOW_CODES = {"kapila": FLOW_INSTANT, "finite_rate": FLOW_FINITE_RATE}
