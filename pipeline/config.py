@@ -159,7 +159,7 @@ INITIAL_TYPES = ("uniform", "riemann")
 BOUNDARY_TYPES = ("piston", "wall", "transmissive")
 PREFACTORS = ("gas_mass_fraction", "solid_mass_fraction")
 FIELD_TYPES = ("white_noise", "exponential", "gaussian")
-OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs")
+OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "T_c")
 DTYPES = ("float32", "float64")
 
 _PHASE_KEYS = ("gamma", "p_inf", "cv", "rho")

@@ -30,6 +30,7 @@ FIELD_META = {
     "T_ps": ("K", "pore-surface (hot-spot) temperature"),
     "rate": ("s-1", "Arrhenius reaction rate"),
     "E_hs": ("J kg-1", "hot-spot heat per unit solid mass"),
+    "T_c": ("K", "core temperature on the solid Hugoniot at the solid pressure"),
 }
 FIELD_CODE = {name: code for code, name in enumerate(S.FIELD_NAMES)}
 

@@ -18,7 +18,7 @@ from .hotspot import (NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD,
                       pore_geometry_log, radius_rate_factor, surface_setup)
 from .vmath import log
 from .scheme import conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage
-from .state import (A_S, F_ALPHA_S, F_P, F_RATE, F_RHO, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
+from .state import (A_S, F_ALPHA_S, F_E_HS, F_P, F_RATE, F_RHO, F_T_C, F_T_PS, F_T_S, F_U, FAIL_DT, LANES, NG,
                     FLOW_FINITE_RATE, NPRIM, NVAR, TRACKED, VECTOR_LANES, W_A, W_DP, W_EHS, W_NG, W_P, W_RG,
                     W_RS, W_U)
 
@@ -214,8 +214,11 @@ def record_frame(frames, kf, field_ids, W, T_ps, status, prm, r_out, n):
                     rho = a * rs + (1.0 - a) * rg
                     Y = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
                     v = arrhenius_rate(T_ps[j, r], Y, prm.Z, prm.T_act)
-                else:  # F_E_HS
+                elif fid == F_E_HS:
                     v = W[W_EHS][c, r]
+                else:  # F_T_C, at the solid's pressure p_s = P + alpha_g dp
+                    v = hugoniot_temperature(W[W_P][c, r] + (1.0 - a) * W[W_DP][c, r], prm.p_ref, prm.rho_s_ref,
+                                             prm.g1, prm.pi1, prm.cv1)
                 frames[q, kf, j, r_out + r] = v
 
 

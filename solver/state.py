@@ -88,7 +88,8 @@ F_T_S = 4
 F_T_PS = 5
 F_RATE = 6
 F_E_HS = 7
-FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs")
+F_T_C = 8  # core temperature on the solid Hugoniot at p_s (physics.md 5.3): T_ps - T_c is the excess
+FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "T_c")
 
 # boundary codes
 BC_PISTON = 0

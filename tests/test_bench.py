@@ -30,14 +30,15 @@ def _assert_same(ref, ref_cols, other, other_cols, label):
         assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), f"{label}: {k}"
 
 
-@pytest.mark.parametrize("order, hotspot", [(2, 1), (1, 0)])
-def test_realization_bits_do_not_depend_on_its_batch(order, hotspot):
+@pytest.mark.parametrize("order, hotspot, flow", [(2, 1, S.FLOW_INSTANT), (1, 0, S.FLOW_INSTANT),
+                                                 (2, 1, S.FLOW_FINITE_RATE)])
+def test_realization_bits_do_not_depend_on_its_batch(order, hotspot, flow):
     """7 random beds (one of them failing) as one batch, alone, in batches of 3 and 4, reversed, inside a
     batch wider than one lane block, and on two threads: every output of every realization is bit-identical
     (np.array_equal).  The small batches are padded to a vector (state.VECTOR_LANES) with copies of their
     last bed, so this also checks that padding lanes change nothing and are dropped from every output."""
     cells = 48
-    prm = paper_params(cells, order, hotspot)
+    prm = paper_params(cells, order, hotspot)._replace(flow=flow, mu_acc=0.3)
     n_wide = S.LANES + 9  # one full lane block and a short one
     U = paper_state(prm, cells, n_wide, seed=11)
     # realization 5 starts with an inadmissible cell half-way through the run's domain of influence: it

@@ -73,6 +73,7 @@ EXTENSIONS = {
     ("initial", "rho_s"): None,
     ("initial", "rho_g"): None,
     ("hotspot", "energy_budget"): "auto",
+    ("model", "compaction"): {"mu_acc": 0.3, "tau": None},
 }
 
 RIEMANN = {

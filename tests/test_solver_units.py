@@ -62,11 +62,13 @@ def test_eos_round_trips_and_reference_temperature():
         assert eos.hugoniot_temperature(p, 1e5, 1903.0, 5.5, 3.1139e9, 1212.1) == pytest.approx(T, abs=0.02)
 
 
-def _box(order):
-    """Closed box: two walls, random alpha_s, Gaussian pressure pulse (physics.md 9.8)."""
+def _box(order, flow="kapila"):
+    """Closed box: two walls, random alpha_s, Gaussian pressure pulse (physics.md 9.8).  Under F2 the rate
+    is the default one, whose relaxation time (~10 ns) is of the order of the time step: the relaxation is
+    neither frozen nor instantaneous."""
     cfg = load_config(ROOT / "configs" / "verification" / "hmx_air_compaction.yaml",
                       ["boundary.left.type=wall", "boundary.left.velocity=0.0", f"model.order={order}",
-                       f"model.cfl={0.5 if order == 2 else 0.8}", "grid.cells=100"])
+                       f"model.cfl={0.5 if order == 2 else 0.8}", "grid.cells=100", f"model.flow={flow}"])
     prm = solver_params(cfg)
     rng = np.random.default_rng(4)
     nx, nr = cfg.grid.cells, 3
@@ -77,9 +79,9 @@ def _box(order):
     return integrate(U, np.linspace(0, 10e-6, 3), prm, [S.F_P], [600.0]), cfg
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_closed_box_conserves_mass_and_energy_to_round_off(order):
-    out, _ = _box(order)
+@pytest.mark.parametrize("order, flow", [(1, "kapila"), (2, "kapila"), (1, "finite_rate"), (2, "finite_rate")])
+def test_closed_box_conserves_mass_and_energy_to_round_off(order, flow):
+    out, _ = _box(order, flow)
     assert (out["status"] == 0).all()
     tot0, tot1, bf = out["totals0"], out["totals1"], out["boundary_flux"]
     for k in (S.ARS, S.ARG, S.ENE):
