@@ -102,3 +102,25 @@ rule figures:
         ENV
     shell:
         "hotspots figures {input.config} --out-dir {params.out_dir} --summary {input.summary} {input.products} 2> {log}"
+
+
+# Mesh-convergence study (issue 11, docs/finite_rate.md): `snakemake --cores 2 convergence`.  Its own study
+# file, independent of the study selected above; outputs under results/convergence/.
+CONVERGENCE = "configs/convergence.yaml"
+
+
+rule convergence:
+    input:
+        CONVERGENCE,
+    output:
+        nc="results/convergence/products/convergence.nc",
+        fig=report("results/convergence/figures/convergence.png", category="Convergence"),
+    log:
+        "results/convergence/logs/convergence.log",
+    benchmark:
+        "results/convergence/benchmarks/convergence.tsv"
+    threads: 2
+    conda:
+        ENV
+    shell:
+        "hotspots convergence {input} -o {output.nc} --figure {output.fig} --jobs {threads} 2> {log}"

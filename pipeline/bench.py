@@ -8,8 +8,9 @@ white-noise alpha_s, configuration energy A = 3e4 J/kg) for a fixed number of ti
 * ``ns_per_cell_eq_rhs``: wall time / (cells * NVAR * rhs evaluations * realizations), with
   rhs evaluations = steps * order (one per Runge-Kutta stage), a scheme-independent grind time;
 
-for three model variants (first order without the hot-spot model, second order without it, and the full
-second-order model with the hot-spot model and four residence-time thresholds) and each thread count, over
+for four model variants (first order without the hot-spot model, second order without it, the full
+second-order model with the hot-spot model and four residence-time thresholds, and the same under the
+finite-rate compaction F2 at the default rate) and each thread count, over
 ``steps`` time steps from the initial state; and ``whole_run``: the full model over the paper study's whole
 problem (34 us, its output times and fields), the cost of a real chunk job.
 Every kernel is compiled (or loaded from the Numba cache) before timing; the best of five repeats is kept (a
@@ -38,7 +39,9 @@ BENCH_SIGMA = 0.03  # the middle of the paper's sweep
 # the benchmark fixes the step count through t_end = steps * cfl dx / C_EST (the bed's frozen sound speed
 # is about 3000 m/s; the actual step count is measured and used)
 C_EST = 3000.0
-VARIANTS = {"first_order": (1, 0), "second_order": (2, 0), "full": (2, 1)}  # name: (order, hotspot)
+# name: (order, hotspot, flow); "full_finite_rate" is the full model under F2 at the default rate
+VARIANTS = {"first_order": (1, 0, S.FLOW_INSTANT), "second_order": (2, 0, S.FLOW_INSTANT),
+            "full": (2, 1, S.FLOW_INSTANT), "full_finite_rate": (2, 1, S.FLOW_FINITE_RATE)}
 FIELDS = (S.F_ALPHA_S, S.F_P, S.F_T_PS, S.F_RATE)
 
 
@@ -51,11 +54,13 @@ def paper_config(cells: int, order: int = 2, realizations: int = 1, seed: int = 
                                       f"monte_carlo.realizations={realizations}", f"monte_carlo.seed={seed}"])
 
 
-def paper_params(cells: int, order: int = 2, hotspot: int = 1) -> Params:
-    """Solver parameters of the paper problem (MUSCL + SSP-RK2 at CFL 0.5, or Euler at 0.8); hotspot 0/1."""
+def paper_params(cells: int, order: int = 2, hotspot: int = 1, flow: int = S.FLOW_INSTANT) -> Params:
+    """Solver parameters of the paper problem (MUSCL + SSP-RK2 at CFL 0.5, or Euler at 0.8); hotspot 0/1;
+    flow F0 or F2 (at the default model.compaction.mu_acc)."""
+    from .config import DEFAULT_MU_ACC
     from .simulate import solver_params
 
-    return solver_params(paper_config(cells, order))._replace(hotspot=hotspot)
+    return solver_params(paper_config(cells, order))._replace(hotspot=hotspot, flow=flow, mu_acc=DEFAULT_MU_ACC)
 
 
 def paper_state(prm: Params, cells: int, realizations: int, seed: int = 1) -> np.ndarray:
@@ -99,7 +104,7 @@ def _time_variant(prm, U0, times, T_ig, threads, repeats):
     return best, steps
 
 
-def _time_whole_run(cells, realizations, threads, repeats):
+def _time_whole_run(cells, realizations, threads, repeats, flow=S.FLOW_INSTANT):
     """The full model over the paper study's whole problem: its t_end, output times, fields and T_ig.
 
     The fixed-step variants time the first ~200 steps, where the bed ahead of the wave is at rest and the
@@ -109,7 +114,7 @@ def _time_whole_run(cells, realizations, threads, repeats):
     from .simulate import FIELD_CODE, output_times
 
     cfg = paper_config(cells, 2, realizations)
-    prm = paper_params(cells, 2, 1)
+    prm = paper_params(cells, 2, 1, flow)
     U0 = paper_state(prm, cells, realizations)
     times = output_times(cfg)
     fields = [FIELD_CODE[f] for f in cfg.output.fields]
@@ -145,8 +150,8 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=5, 
     compile_s = 0.0
     steps_taken = {}
     T_ig = paper_thresholds()
-    for name, (order, hotspot) in VARIANTS.items():
-        prm = paper_params(cells, order, hotspot)
+    for name, (order, hotspot, flow) in VARIANTS.items():
+        prm = paper_params(cells, order, hotspot, flow)
         U0 = paper_state(prm, cells, realizations)
         t_end = steps * prm.cfl * prm.dx / C_EST
         times = np.array([0.0, t_end])
@@ -168,6 +173,8 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=5, 
     result["steps"] = steps_taken["full"] if len(set(steps_taken.values())) == 1 else steps_taken
     if whole_run:
         result["whole_run"] = _time_whole_run(cells, realizations, threads, repeats=3)
+        result["whole_run_finite_rate"] = _time_whole_run(cells, realizations, threads, repeats=3,
+                                                          flow=S.FLOW_FINITE_RATE)
     result["compile_s"] = compile_s
     result["cpu"] = _cpu_model()
     result["cores"] = _cores()

@@ -91,6 +91,14 @@ def _parser():
     p.add_argument("--jobs", type=_positive_int, default=2,
                    help="processes that share the cold compile (default 2; 1: this process only)")
 
+    p = sub.add_parser("convergence", help="mesh-convergence study (F0 and F2): the convergence.nc product and "
+                       "its figure")
+    _add_config(p)
+    p.add_argument("-o", "--output", required=True, help="convergence.nc")
+    p.add_argument("--figure", help="also write the figure (PNG) here")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="processes for the deterministic runs and "
+                   "threads for the Monte Carlo ensembles")
+
     p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
     p.add_argument("--cells", type=_positive_int, default=200)
     p.add_argument("--realizations", type=_positive_int, default=64)
@@ -143,6 +151,8 @@ def main(argv=None):
 
             run_bench(args.cells, args.realizations, args.steps, args.threads, whole_run=args.whole_run)
             return 0
+        if args.verb == "convergence":
+            return _convergence(args)
         cfg = load_config(args.config, args.overrides)
         return _dispatch(args, cfg)
     except ConfigError as e:
@@ -160,6 +170,32 @@ def main(argv=None):
             raise
         print(f"internal error: {type(e).__name__}: {e} (set HOTSPOTS_DEBUG=1 for the traceback)", file=sys.stderr)
         return 1
+
+
+def _convergence(args):
+    from .convergence import load_study, run_study
+    from .simulate import NumericalFailure, solver_params, write_netcdf
+
+    _check_inputs([args.config])
+    cfg, study = load_study(args.config, args.overrides)
+    solver_params(cfg)
+    _check_output(args.output)
+    if args.figure:
+        _check_output(args.figure)
+    _progress(f"convergence {args.config}: grids {study['cells']}, rate factors {study['rate_factors']}, "
+              f"Monte Carlo grids {study['mc_cells']}")
+    try:
+        ds = run_study(cfg, study, jobs=args.jobs, log=lambda key, m: _progress(f"  {key}: {m}"))
+    except NumericalFailure as e:
+        print(f"numerical failure: {e}", file=sys.stderr)
+        return EXIT_NUMERICAL
+    write_netcdf(ds, args.output)
+    if args.figure:
+        from .convergence import convergence_figure
+
+        convergence_figure(ds, args.figure)
+    _progress(f"wrote {args.output}")
+    return 0
 
 
 def _dispatch(args, cfg):

@@ -131,3 +131,303 @@ def deterministic_row(cfg, cells, flow, rate_factor, cfl=None):
     m = run_metrics(ds, c.initial.alpha_s, float(c.boundary.left.velocity or 0.0))
     m["wall_time"] = time.perf_counter() - t0
     return m
+
+
+# ----------------------------------------------------------------------------------------------------
+# The study (``hotspots convergence``): configs/convergence.yaml is a study config plus a ``convergence:``
+# block with the keys below (defaults here).
+# ----------------------------------------------------------------------------------------------------
+
+STUDY_DEFAULTS = {
+    "cells": [200, 400, 800, 1600],  # deterministic grids (F0 and F2)
+    "rate_factors": [1.0 / 3.0, 1.0, 3.0],  # F2 at mu_acc times these
+    "cfl_factor": 0.5,  # the CFL check: the finest grid again at cfl times this
+    "mc_cells": [200, 400, 800],  # Monte Carlo grids (F0 and F2 at the configured rate)
+    "mc_sigma": [0.01, 0.03],
+    "mc_realizations": 200,
+    "front_window": 1.6e-4,  # m: the front-following probe takes the peak T_ps within this of each front
+}
+FLOWS = ("kapila", "finite_rate")
+
+
+def load_study(path, overrides=()):
+    """(Config, study dict) from a convergence YAML: the ``convergence:`` block is split off and checked,
+    the rest is an ordinary study config."""
+    from pathlib import Path
+
+    from .config import ConfigError, config_from_dict, yaml_load
+
+    raw = yaml_load(Path(path).read_text())
+    if not isinstance(raw, dict):
+        raise ConfigError([f"{path}: expected a mapping"])
+    block = raw.pop("convergence", None) or {}
+    errors = []
+    if not isinstance(block, dict):
+        raise ConfigError(["convergence: expected a mapping"])
+    study = dict(STUDY_DEFAULTS)
+    for k, v in block.items():
+        if k not in STUDY_DEFAULTS:
+            errors.append(f"convergence.{k}: unknown key (valid keys: {', '.join(STUDY_DEFAULTS)})")
+            continue
+        study[k] = v
+    for k in ("cells", "mc_cells"):
+        v = study[k]
+        if not (isinstance(v, list) and v and all(isinstance(n, int) and n >= 16 for n in v)
+                and all(b == 2 * a for a, b in zip(v, v[1:]))):
+            errors.append(f"convergence.{k}: expected a list of integers >= 16, each twice the previous, got {v!r}")
+    for k in ("rate_factors", "mc_sigma"):
+        v = study[k]
+        if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and x > 0 for x in v)):
+            errors.append(f"convergence.{k}: expected a non-empty list of floats > 0, got {v!r}")
+    for k in ("cfl_factor", "front_window"):
+        if not (isinstance(study[k], (int, float)) and study[k] > 0):
+            errors.append(f"convergence.{k}: expected a float > 0, got {study[k]!r}")
+    if not (isinstance(study["mc_realizations"], int) and study["mc_realizations"] >= 1):
+        errors.append(f"convergence.mc_realizations: expected an integer >= 1, got {study['mc_realizations']!r}")
+    if errors:
+        raise ConfigError(errors)
+    cfg = config_from_dict(raw, overrides)
+    if cfg.porosity is None:
+        raise ConfigError(["porosity: the convergence study needs a porosity block (its Monte Carlo part)"])
+    return cfg, study
+
+
+def _det_task(args):
+    cfg_yaml, cells, flow, rf, cfl = args
+    from .config import config_from_dict, yaml_load
+
+    return deterministic_row(config_from_dict(yaml_load(cfg_yaml)), cells, flow, rf, cfl)
+
+
+def mc_config(cfg, cells, flow, sigma, realizations):
+    """The Monte Carlo variant of ``cfg``: one sigma, one chunk of ``realizations``, at ``cells`` cells.
+
+    The initial field is sampled per cell of the grid (white noise per cell, as the study does)."""
+    from .config import config_from_dict
+
+    d = cfg.to_dict()
+    d["grid"]["cells"] = int(cells)
+    d["model"]["flow"] = flow
+    d["porosity"]["sigma"] = [float(sigma)]
+    d["monte_carlo"]["realizations"] = int(realizations)
+    d["monte_carlo"]["chunk_size"] = int(realizations)
+    d["output"]["fields"] = ["alpha_s", "T_ps"]
+    d["output"]["dtype"] = "float32"
+    # frames only at t_h/2, t_h, 3 t_h/2 ...: the probe needs the frame at t_h, the pooled statistics come
+    # from the exact per-step accumulators, and every frame of a fine ensemble costs cells x realizations
+    d["time"]["output_interval"] = 0.5 * float(cfg.analysis.probe.t)
+    return config_from_dict(d)
+
+
+def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
+    """P[T_ps > T_ig] of one ensemble: the front-following probe (each realization's peak T_ps within
+    ``window`` of its own front at t_h, the front being its right-most crossing of the midpoint between
+    alpha_s0 and its compacted value) and the pooled space-time fraction (time-weighted, every step, the
+    bed within ``window`` of the piston face left out), each with a Wilson 95 % interval (the pooled one
+    treats realizations as the independent units: mean fraction, interval of the mean by the bootstrap)."""
+    from . import stats
+    from .simulate import chunk_dataset
+
+    c = mc_config(cfg, cells, flow, sigma, realizations)
+    ds = chunk_dataset(c, 0, 0, threads=threads)
+    ok = ds.status.values == 0
+    x = ds.x.values
+    t = ds.t.values
+    k_h = int(np.searchsorted(t, c.analysis.probe.t, side="right") - 1)
+    a_h = ds.alpha_s.values[ok, :, k_h]
+    T_h = ds.T_ps.values[ok, :, k_h]
+    a0 = c.porosity.mean
+    peaks = np.full(a_h.shape[0], np.nan)
+    for r in range(a_h.shape[0]):
+        a_max = float(np.max(a_h[r]))
+        xf = crossing(x, a_h[r], a0 + 0.5 * (a_max - a0))
+        if np.isfinite(xf):
+            near = np.abs(x - xf) <= window
+            peaks[r] = T_h[r, near].max()
+    T_ig = np.asarray(c.analysis.T_ig, float)
+    n = int(np.isfinite(peaks).sum())
+    k = np.array([(peaks[np.isfinite(peaks)] > thr).sum() for thr in T_ig])
+    lo, hi = stats.wilson_interval(k, np.full_like(k, n))
+    keep = x > window
+    ta = ds.time_above.transpose("realization", "x", "T_ig").values[ok][:, keep, :]
+    frac = ta.mean(axis=1) / c.time.t_end  # (realization, T_ig)
+    pooled = frac.mean(axis=0)
+    plo, phi = np.array([stats.bootstrap_mean_interval(frac[:, q]) for q in range(T_ig.size)]).T
+    return dict(P_front=k / max(n, 1), P_front_lo=lo, P_front_hi=hi, P_pooled=pooled, P_pooled_lo=plo,
+                P_pooled_hi=phi, n_ok=int(ok.sum()), n_failed=int((~ok).sum()), T_ig=T_ig,
+                wall_time=float(ds.attrs.get("wall_time_s", np.nan)))
+
+
+def run_study(cfg, study, jobs=1, log=None):
+    """The whole study as an xarray Dataset (the ``convergence.nc`` product)."""
+    import xarray as xr
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .simulate import _attrs
+
+    say = log or (lambda *a: None)
+    cells = list(study["cells"])
+    rfs = [float(r) for r in study["rate_factors"]]
+    tasks = []
+    for n in cells:
+        tasks.append((n, "kapila", 1.0, None))
+        for rf in rfs:
+            tasks.append((n, "finite_rate", rf, None))
+    cfl_small = cfg.model.cfl * float(study["cfl_factor"])
+    for rf in rfs:
+        tasks.append((cells[-1], "finite_rate", rf, cfl_small))
+    tasks.append((cells[-1], "kapila", 1.0, cfl_small))
+    tasks.sort(key=lambda tk: -tk[0])  # the long runs first
+    text = cfg.to_yaml()
+    results = {}
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for tk, m in zip(tasks, ex.map(_det_task, [(text, *tk) for tk in tasks])):
+                results[tk] = m
+                say(tk, m)
+    else:
+        for tk in tasks:
+            results[tk] = _det_task((text, *tk))
+            say(tk, results[tk])
+    names = ("excess", "E_hs", "front_speed", "front_speed_first", "front_speed_last", "front_width", "alpha_s1",
+             "P1", "excess_x", "excess_t", "wall_time")
+    units = dict(excess="K", E_hs="J kg-1", front_speed="m s-1", front_speed_first="m s-1",
+                 front_speed_last="m s-1", front_width="m", alpha_s1="1", P1="Pa", excess_x="m", excess_t="s",
+                 wall_time="s")
+    long = dict(
+        excess="peak T_ps - T_c over bed material > 1 mm from the piston face, t >= 4 us (output frames)",
+        E_hs="hot-spot heat per unit solid mass behind the front at t_end (median)",
+        front_speed="speed of the alpha_s mid-level crossing, least squares over the last half of the run",
+        front_speed_first="front speed over the third quarter of the run",
+        front_speed_last="front speed over the last quarter of the run",
+        front_width="10-90 % width of the alpha_s front at t_end", alpha_s1="compacted alpha_s behind the front",
+        P1="mixture stress behind the front", excess_x="position of the peak excess",
+        excess_t="time of the peak excess", wall_time="wall time of the run")
+    shape = (len(cells), len(FLOWS), len(rfs))
+    arr = {k: np.full(shape, np.nan) for k in names}
+    for i, n in enumerate(cells):
+        for j, flow in enumerate(FLOWS):
+            for q, rf in enumerate(rfs):
+                m = results[(n, flow, 1.0 if flow == "kapila" else rf, None)]
+                for k in names:
+                    arr[k][i, j, q] = m[k]
+    dims = ("cells", "flow", "rate_factor")
+    data = {k: (dims, arr[k], {"units": units[k], "long_name": long[k]}) for k in names}
+    order = np.full(shape, np.nan)
+    rich = np.full(shape[1:], np.nan)
+    fine = np.full(shape[1:], np.nan)
+    cfl_change = np.full(shape[1:], np.nan)
+    for j, flow in enumerate(FLOWS):
+        for q, rf in enumerate(rfs):
+            f = arr["excess"][:, j, q]
+            order[:, j, q] = observed_order(f)
+            rich[j, q] = richardson(f, order[-1, j, q])
+            fine[j, q] = (f[-1] - f[-2]) / f[-1] if f.size > 1 else np.nan
+            half = results[(cells[-1], flow, 1.0 if flow == "kapila" else rf, cfl_small)]["excess"]
+            cfl_change[j, q] = (half - f[-1]) / f[-1]
+    data["excess_order"] = (dims, order, {"units": "1", "long_name": "observed order of the excess from the "
+                                          "triple of grids ending at this one"})
+    data["excess_richardson"] = (dims[1:], rich, {"units": "K", "long_name": "Richardson estimate of the "
+                                                  "excess from the two finest grids (NaN where the order is not positive)"})
+    data["excess_change_finest"] = (dims[1:], fine, {"units": "1", "long_name": "relative change of the excess "
+                                                     "between the two finest grids"})
+    data["excess_change_half_cfl"] = (dims[1:], cfl_change, {"units": "1", "long_name": "relative change of "
+                                                             "the excess at the finest grid when the CFL number is halved"})
+    # Monte Carlo part: F0 and F2 at the configured rate
+    mc_cells = list(study["mc_cells"])
+    sig = [float(s) for s in study["mc_sigma"]]
+    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    mshape = (len(mc_cells), len(FLOWS), len(sig), T_ig.size)
+    mc = {k: np.full(mshape, np.nan) for k in ("P_front", "P_front_lo", "P_front_hi", "P_pooled", "P_pooled_lo",
+                                                 "P_pooled_hi")}
+    n_failed = np.zeros(mshape[:3], dtype=np.int64)
+    mc_wall = np.full(mshape[:3], np.nan)
+    for i, n in enumerate(mc_cells):
+        for j, flow in enumerate(FLOWS):
+            for s, sg in enumerate(sig):
+                m = mc_row(cfg, n, flow, sg, int(study["mc_realizations"]), float(study["front_window"]),
+                           threads=jobs)
+                say(("mc", n, flow, sg), {k: m[k] for k in ("P_front", "P_pooled", "n_failed", "wall_time")})
+                for k in mc:
+                    mc[k][i, j, s] = m[k]
+                n_failed[i, j, s] = m["n_failed"]
+                mc_wall[i, j, s] = m["wall_time"]
+    mdims = ("mc_cells", "flow", "sigma", "T_ig")
+    mlong = dict(P_front="P[T_ps > T_ig] at the front-following probe (peak within front_window of each "
+                         "realization's own front at t_h)",
+                 P_pooled="pooled space-time fraction of time with T_ps > T_ig (time-weighted, every step)")
+    for k, v in mc.items():
+        base = k.split("_lo")[0].split("_hi")[0]
+        ln = mlong[base] if k == base else f"95 % interval of {base}, {'lower' if k.endswith('_lo') else 'upper'}"
+        data[k] = (mdims, v, {"units": "1", "long_name": ln})
+    data["mc_failed"] = (mdims[:3], n_failed, {"units": "1", "long_name": "failed realizations"})
+    data["mc_wall_time"] = (mdims[:3], mc_wall, {"units": "s", "long_name": "wall time of the ensemble"})
+    coords = {"cells": ("cells", np.asarray(cells), {"units": "1", "long_name": "grid cells"}),
+              "flow": ("flow", np.asarray(FLOWS), {"long_name": "kapila = F0 (instantaneous relaxation), "
+                                                   "finite_rate = F2"}),
+              "rate_factor": ("rate_factor", np.asarray(rfs), {"units": "1", "long_name": "F2 rate mu_acc / "
+                                                               "model.compaction.mu_acc (F0 repeats its values)"}),
+              "mc_cells": ("mc_cells", np.asarray(mc_cells), {"units": "1", "long_name": "Monte Carlo grid cells"}),
+              "sigma": ("sigma", np.asarray(sig), {"units": "1", "long_name": "std of alpha_s(x, 0)"}),
+              "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold"})}
+    ds = xr.Dataset(data, coords=coords, attrs=_attrs(cfg, "hotspots mesh-convergence study"))
+    ds.attrs["cfl_check"] = float(cfl_small)
+    ds.attrs["mc_realizations"] = int(study["mc_realizations"])
+    ds.attrs["front_window_m"] = float(study["front_window"])
+    ds.attrs["deterministic_bed"] = "uniform alpha_s = porosity.mean (porosity: null)"
+    return ds
+
+
+def convergence_figure(ds, path):
+    """Three panels: the peak excess against cells (F0 and F2 at each rate factor), the front speed
+    against cells with the reference speeds, and P[T_ps > T_ig] (front-following probe, lowest threshold)
+    against the Monte Carlo grid, with 95 % intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
+    n = ds.cells.values
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ax[0].plot(n, ds.excess.sel(flow="kapila").isel(rate_factor=0), "k-o", label="F0 (Kapila limit)")
+    for q, rf in enumerate(ds.rate_factor.values):
+        ax[0].plot(n, ds.excess.sel(flow="finite_rate").isel(rate_factor=q), "-s", color=colors[q],
+                   label=f"F2, rate x {rf:.3g}")
+        ax[1].plot(n, ds.front_speed.sel(flow="finite_rate").isel(rate_factor=q), "-s", color=colors[q],
+                   label=f"F2, rate x {rf:.3g}")
+    ax[1].plot(n, ds.front_speed.sel(flow="kapila").isel(rate_factor=0), "k-o", label="F0")
+    for v, lab in ((304.5, "resolved jump 304.5"), (341.8, "F0 relaxation route 341.8"),
+                   (358.0, "phase Hugoniot 358.0")):
+        ax[1].axhline(v, color="0.5", ls=":", lw=1)
+        ax[1].text(n[0], v, lab, fontsize=7, va="bottom", color="0.3")
+    for a in ax[:2]:
+        a.set_xscale("log", base=2)
+        a.set_xlabel("cells (1.6 cm bed)")
+        a.legend(fontsize=7)
+    ax[0].set_ylabel("peak T_ps - T_c over bed material (K)")
+    ax[0].set_title("hot-spot excess, uniform bed")
+    ax[1].set_ylabel("front speed (m/s)")
+    ax[1].set_title("compaction front speed")
+    m = ds.mc_cells.values
+    thr = float(ds.T_ig.values[0])
+    k = 0
+    for j, flow in enumerate(ds.flow.values):
+        for s, sg in enumerate(ds.sigma.values):
+            sel = dict(flow=flow, sigma=sg, T_ig=thr)
+            y = ds.P_front.sel(**sel).values
+            lo = ds.P_front_lo.sel(**sel).values
+            hi = ds.P_front_hi.sel(**sel).values
+            ax[2].errorbar(m * (1 + 0.03 * k), y, yerr=[y - lo, hi - y], marker="o" if flow == "kapila" else "s",
+                           ls="-", capsize=3, label=f"{'F0' if flow == 'kapila' else 'F2'}, sigma = {sg:g}")
+            k += 1
+    ax[2].set_xscale("log", base=2)
+    ax[2].set_xlabel("cells")
+    ax[2].set_ylabel(f"P[T_ps > {thr:g} K], front-following probe")
+    ax[2].set_title(f"exceedance ({int(ds.attrs.get('mc_realizations', 0))} realizations, 95 % Wilson)")
+    ax[2].set_ylim(-0.02, 1.02)
+    ax[2].legend(fontsize=7)
+    fig.suptitle(f"mesh convergence, preset {ds.attrs.get('preset', '?')}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,41 @@
+# Mesh-convergence study (issue 11; docs/finite_rate.md): `snakemake --cores 2 convergence`, or
+# `hotspots convergence configs/convergence.yaml -o results/convergence/products/convergence.nc --jobs 2`.
+# The paper preset (physics.md 11: PHYS materials, A = 3.0e4 J/kg, MUSCL + SSP-RK2), run
+# - deterministically on the uniform bed (alpha_s = 0.8) at every grid of `cells`, under F0 and under F2 at
+#   model.compaction.mu_acc times each of `rate_factors`, plus the finest grid again at cfl * cfl_factor;
+# - as Monte Carlo ensembles (white noise per cell) at the `mc_cells` grids, F0 and F2 at the configured
+#   rate, `mc_realizations` per sigma of `mc_sigma`.
+# Output: results/convergence/products/convergence.nc (dims cells, flow, rate_factor; mc_cells, sigma,
+# T_ig) and results/convergence/figures/convergence.png.  About 25 min on 2 idle cores.
+study: convergence
+preset: paper
+model:
+  flow: finite_rate           # the study runs both flows; this only selects the rate below
+  order: 2
+  limiter: minmod
+  cfl: 0.5
+  compaction: {mu_acc: 0.3, tau: null}   # the default rate (a choice: ~1 mm front, docs/finite_rate.md)
+configuration_energy: {A: 3.0e4, m: 1.01, n: 1.4, alpha_s0: 0.5}
+grid: {length: 0.016, cells: 200}       # replaced by each grid of the study
+time: {t_end: 34.0e-6, output_interval: 0.1e-6}   # deterministic frames (the peak excess is taken over them)
+initial: {type: uniform, alpha_s: 0.8, p: 1.0e5, u: 0.0}
+boundary:
+  left:  {type: piston, velocity: 60.0}
+  right: {type: wall}
+porosity:
+  mean: 0.8
+  sigma: [0.01, 0.03]                   # replaced by convergence.mc_sigma
+  field: {type: white_noise}
+  bounds: [0.55, 0.99]
+monte_carlo: {realizations: 200, chunk_size: 200, seed: 20190624, max_failed_fraction: 0.05}
+analysis:
+  T_ig: [600.0, 650.0, 700.0, 750.0]
+  probe: {x: auto, t: 20.2e-6, follow_front: true}
+convergence:
+  cells: [200, 400, 800, 1600, 3200]
+  rate_factors: [0.3333333333333333, 1.0, 3.0]
+  cfl_factor: 0.5
+  mc_cells: [200, 400, 800]
+  mc_sigma: [0.01, 0.03]
+  mc_realizations: 200
+  front_window: 1.6e-4                  # m: +-2 cells of the 200-cell grid, the same physical window on every grid
