@@ -18,13 +18,19 @@ ARES      alpha_s rho_s e_s, solid internal energy (non-conservative) J m-3
 AREG      alpha_g rho_g e_g, gas internal energy (non-conservative)   J m-3
 NGP       N_g, pores per unit volume (conserved density)             m-3
 EHS       alpha_s rho_s E_hs, hot-spot heat (solid-mass weighted)    J m-3
+INF       rho f, f = inflow_fraction (mixture-mass weighted tracer)   kg m-3
 ========  =========================================================  =========
 
+``inflow_fraction`` f is a passive tracer of the material that entered through the piston face x = 0
+(physics.md 4.5: the piston is an inflow through a fixed face): f = 1 in the piston's ghost cells, f = 0
+in the initial bed, advected with the mixture mass like n_g.  A cell holds bed material where
+f < BED_FRACTION (the rule every statistic uses, physics.md 6.4).
+
 Primitive state ``W`` (what MUSCL reconstructs, physics.md 4.4): alpha_s, rho_s, rho_g, u, p and the
-specific scalars n_g = N_g/rho (pores per kg) and E_hs (J per kg of solid), then the pressure
-disequilibrium dp = p_s - p_g.  ``p`` is the mixture stress P = alpha_s p_s + alpha_g p_g, so the phase
-pressures are p_s = P + alpha_g dp and p_g = P - alpha_s dp; under instantaneous relaxation (F0) dp = 0
-and p_s = p_g = P exactly (docs/finite_rate.md).
+specific scalars n_g = N_g/rho (pores per kg), E_hs (J per kg of solid) and the inflow fraction f, then the
+pressure disequilibrium dp = p_s - p_g.  ``p`` is the mixture stress P = alpha_s p_s + alpha_g p_g, so the
+phase pressures are p_s = P + alpha_g dp and p_g = P - alpha_s dp; under instantaneous relaxation (F0)
+dp = 0 and p_s = p_g = P exactly (docs/finite_rate.md).
 """
 
 NG = 2  # ghost cells per side (MUSCL needs two)
@@ -48,7 +54,8 @@ ARES = 5
 AREG = 6
 NGP = 7
 EHS = 8
-NVAR = 9
+INF = 9
+NVAR = 10
 
 # conservative components whose totals and boundary fluxes are tracked (physics.md 9.8)
 TRACKED = (ARS, ARG, MOM, ENE)
@@ -61,8 +68,12 @@ W_U = 3
 W_P = 4
 W_NG = 5
 W_EHS = 6
-W_DP = 7  # p_s - p_g: 0 under instantaneous relaxation (F0), finite under F2 (physics.md 1.3)
-NPRIM = 8
+W_INF = 7
+W_DP = 8  # p_s - p_g: 0 under instantaneous relaxation (F0), finite under F2 (physics.md 1.3)
+NPRIM = 9
+
+# a cell holds bed material (not material injected through the piston face) where inflow_fraction < this
+BED_FRACTION = 0.5
 
 # realization status codes (0 = ok); the reason strings are in STATUS_REASONS
 OK = 0
@@ -88,8 +99,9 @@ F_T_S = 4
 F_T_PS = 5
 F_RATE = 6
 F_E_HS = 7
-F_T_C = 8  # core temperature on the solid Hugoniot at p_s (physics.md 5.3): T_ps - T_c is the excess
-FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "T_c")
+F_INFLOW = 8
+F_T_C = 9  # core temperature on the solid Hugoniot at p_s (physics.md 5.3): T_ps - T_c is the excess
+FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction", "T_c")
 
 # boundary codes
 BC_PISTON = 0
