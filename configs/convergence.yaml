@@ -2,11 +2,12 @@
 # `hotspots convergence configs/convergence.yaml -o results/convergence/products/convergence.nc --jobs 2`.
 # The paper preset (physics.md 11: PHYS materials, A = 3.0e4 J/kg, MUSCL + SSP-RK2), run
 # - deterministically on the uniform bed (alpha_s = 0.8) at every grid of `cells`, under F0 and under F2 at
-#   model.compaction.mu_acc times each of `rate_factors`, plus the finest grid again at cfl * cfl_factor;
+#   model.compaction.mu_acc times each of `rate_factors`, plus F2 at the configured rate on the finest grid
+#   again at cfl * cfl_factor;
 # - as Monte Carlo ensembles (white noise per cell) at the `mc_cells` grids, F0 and F2 at the configured
 #   rate, `mc_realizations` per sigma of `mc_sigma`.
 # Output: results/convergence/products/convergence.nc (dims cells, flow, rate_factor; mc_cells, sigma,
-# T_ig) and results/convergence/figures/convergence.png.  About 25 min on 2 idle cores.
+# T_ig) and results/convergence/figures/convergence.png.
 study: convergence
 preset: paper
 model:
@@ -32,7 +33,7 @@ analysis:
   T_ig: [600.0, 650.0, 700.0, 750.0]
   probe: {x: auto, t: 20.2e-6, follow_front: true}
 convergence:
-  cells: [200, 400, 800, 1600, 3200]
+  cells: [200, 400, 800, 1600]          # add 3200 for a further check (~4x the cost of 1600 per run)
   rate_factors: [0.3333333333333333, 1.0, 3.0]
   cfl_factor: 0.5
   mc_cells: [200, 400, 800]

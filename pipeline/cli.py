@@ -96,8 +96,7 @@ def _parser():
     _add_config(p)
     p.add_argument("-o", "--output", required=True, help="convergence.nc")
     p.add_argument("--figure", help="also write the figure (PNG) here")
-    p.add_argument("--jobs", type=_positive_int, default=1, help="processes for the deterministic runs and "
-                   "threads for the Monte Carlo ensembles")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="processes for the runs of the study")
 
     p = sub.add_parser("bench", help="grind-time benchmark; prints one JSON object")
     p.add_argument("--cells", type=_positive_int, default=200)

@@ -141,7 +141,7 @@ def deterministic_row(cfg, cells, flow, rate_factor, cfl=None):
 STUDY_DEFAULTS = {
     "cells": [200, 400, 800, 1600],  # deterministic grids (F0 and F2)
     "rate_factors": [1.0 / 3.0, 1.0, 3.0],  # F2 at mu_acc times these
-    "cfl_factor": 0.5,  # the CFL check: the finest grid again at cfl times this
+    "cfl_factor": 0.5,  # the CFL check: the finest grid again at cfl times this (F2, rate factor 1)
     "mc_cells": [200, 400, 800],  # Monte Carlo grids (F0 and F2 at the configured rate)
     "mc_sigma": [0.01, 0.03],
     "mc_realizations": 200,
@@ -258,6 +258,13 @@ def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
                 wall_time=float(ds.attrs.get("wall_time_s", np.nan)))
 
 
+def _mc_task(args):
+    cfg_yaml, n, flow, sigma, realizations, window = args
+    from .config import config_from_dict, yaml_load
+
+    return mc_row(config_from_dict(yaml_load(cfg_yaml)), n, flow, sigma, realizations, window)
+
+
 def run_study(cfg, study, jobs=1, log=None):
     """The whole study as an xarray Dataset (the ``convergence.nc`` product)."""
     import xarray as xr
@@ -274,9 +281,10 @@ def run_study(cfg, study, jobs=1, log=None):
         for rf in rfs:
             tasks.append((n, "finite_rate", rf, None))
     cfl_small = cfg.model.cfl * float(study["cfl_factor"])
-    for rf in rfs:
+    # the CFL check at the finest grid: F2 at the configured rate (rate factor 1), where the targets apply
+    cfl_rates = [rf for rf in rfs if rf == 1.0]
+    for rf in cfl_rates:
         tasks.append((cells[-1], "finite_rate", rf, cfl_small))
-    tasks.append((cells[-1], "kapila", 1.0, cfl_small))
     tasks.sort(key=lambda tk: -tk[0])  # the long runs first
     text = cfg.to_yaml()
     results = {}
@@ -323,8 +331,9 @@ def run_study(cfg, study, jobs=1, log=None):
             order[:, j, q] = observed_order(f)
             rich[j, q] = richardson(f, order[-1, j, q])
             fine[j, q] = (f[-1] - f[-2]) / f[-1] if f.size > 1 else np.nan
-            half = results[(cells[-1], flow, 1.0 if flow == "kapila" else rf, cfl_small)]["excess"]
-            cfl_change[j, q] = (half - f[-1]) / f[-1]
+            key = (cells[-1], flow, rf, cfl_small)
+            if key in results:
+                cfl_change[j, q] = (results[key]["excess"] - f[-1]) / f[-1]
     data["excess_order"] = (dims, order, {"units": "1", "long_name": "observed order of the excess from the "
                                           "triple of grids ending at this one"})
     data["excess_richardson"] = (dims[1:], rich, {"units": "K", "long_name": "Richardson estimate of the "
@@ -332,7 +341,8 @@ def run_study(cfg, study, jobs=1, log=None):
     data["excess_change_finest"] = (dims[1:], fine, {"units": "1", "long_name": "relative change of the excess "
                                                      "between the two finest grids"})
     data["excess_change_half_cfl"] = (dims[1:], cfl_change, {"units": "1", "long_name": "relative change of "
-                                                             "the excess at the finest grid when the CFL number is halved"})
+                                                             "the excess at the finest grid when the CFL number is multiplied by cfl_factor (F2 at the configured "
+                                                             "rate only; NaN elsewhere)"})
     # Monte Carlo part: F0 and F2 at the configured rate
     mc_cells = list(study["mc_cells"])
     sig = [float(s) for s in study["mc_sigma"]]
@@ -342,16 +352,21 @@ def run_study(cfg, study, jobs=1, log=None):
                                                  "P_pooled_hi")}
     n_failed = np.zeros(mshape[:3], dtype=np.int64)
     mc_wall = np.full(mshape[:3], np.nan)
-    for i, n in enumerate(mc_cells):
-        for j, flow in enumerate(FLOWS):
-            for s, sg in enumerate(sig):
-                m = mc_row(cfg, n, flow, sg, int(study["mc_realizations"]), float(study["front_window"]),
-                           threads=jobs)
-                say(("mc", n, flow, sg), {k: m[k] for k in ("P_front", "P_pooled", "n_failed", "wall_time")})
-                for k in mc:
-                    mc[k][i, j, s] = m[k]
-                n_failed[i, j, s] = m["n_failed"]
-                mc_wall[i, j, s] = m["wall_time"]
+    mtasks = [(i, j, s, n, flow, sg) for i, n in enumerate(mc_cells) for j, flow in enumerate(FLOWS)
+              for s, sg in enumerate(sig)]
+    margs = [(text, n, flow, sg, int(study["mc_realizations"]), float(study["front_window"]))
+             for (_, _, _, n, flow, sg) in mtasks]
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            mres = list(ex.map(_mc_task, margs))
+    else:
+        mres = [_mc_task(a) for a in margs]
+    for (i, j, s, n, flow, sg), m in zip(mtasks, mres):
+        say(("mc", n, flow, sg), {k: m[k] for k in ("P_front", "P_pooled", "n_failed", "wall_time")})
+        for k in mc:
+            mc[k][i, j, s] = m[k]
+        n_failed[i, j, s] = m["n_failed"]
+        mc_wall[i, j, s] = m["wall_time"]
     mdims = ("mc_cells", "flow", "sigma", "T_ig")
     mlong = dict(P_front="P[T_ps > T_ig] at the front-following probe (peak within front_window of each "
                          "realization's own front at t_h)",
