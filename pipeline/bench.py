@@ -170,6 +170,8 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=5, 
         steps_taken[name] = total_steps / realizations
         result["ns_per_cell_step"][name] = per_step
         result["ns_per_cell_eq_rhs"][name] = per_rhs
+    # F2 takes its own steps (its frozen sound speed differs behind the front): reported apart
+    result["steps_finite_rate"] = steps_taken.pop("full_finite_rate")
     result["steps"] = steps_taken["full"] if len(set(steps_taken.values())) == 1 else steps_taken
     if whole_run:
         result["whole_run"] = _time_whole_run(cells, realizations, threads, repeats=3)

@@ -115,7 +115,7 @@ def test_bench_prints_one_json_object(capsys):
     assert printed == json.loads(json.dumps(res))
     assert printed["cells"] == 16 and printed["realizations"] == 4 and printed["steps"] > 0
     for key in ("ns_per_cell_step", "ns_per_cell_eq_rhs"):
-        assert set(printed[key]) == {"first_order", "second_order", "full"}
+        assert set(printed[key]) == {"first_order", "second_order", "full", "full_finite_rate"}
         for variant in printed[key].values():
             assert set(variant) == {"1"} and variant["1"] > 0
     for key in ("compile_s", "cpu", "numba", "threading_layer"):
@@ -124,6 +124,7 @@ def test_bench_prints_one_json_object(capsys):
     # the whole paper problem: every saved frame of configs/paper.yaml, many more steps than the fixed count
     assert whole["t_end"] == pytest.approx(34e-6) and whole["frames"] == 171 and whole["steps"] > 5
     assert set(whole["ns_per_cell_step"]) == {"1"} and whole["ns_per_cell_step"]["1"] > 0
+    assert printed["steps_finite_rate"] > 0 and printed["whole_run_finite_rate"]["ns_per_cell_step"]["1"] > 0
 
 
 def test_warm_up_runs_the_configs_kernels():
