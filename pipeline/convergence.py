@@ -175,6 +175,12 @@ def load_study(path, overrides=()):
         if not (isinstance(v, list) and v and all(isinstance(n, int) and n >= 16 for n in v)
                 and all(b == 2 * a for a, b in zip(v, v[1:]))):
             errors.append(f"convergence.{k}: expected a list of integers >= 16, each twice the previous, got {v!r}")
+    grid = raw.get("grid", {}).get("cells") if isinstance(raw.get("grid"), dict) else None
+    if isinstance(grid, int) and isinstance(study["mc_cells"], list):
+        bad = [n for n in study["mc_cells"] if isinstance(n, int) and n % grid]
+        if bad:
+            errors.append(f"convergence.mc_cells: expected multiples of grid.cells = {grid} (the beds are "
+                          f"sampled on that grid and injected piecewise-constant), got {bad}")
     for k in ("rate_factors", "mc_sigma"):
         v = study[k]
         if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and x > 0 for x in v)):
@@ -220,22 +226,30 @@ def mc_config(cfg, cells, flow, sigma, realizations):
 
 
 def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
-    """P[T_ps > T_ig] of one ensemble: the front-following probe (each realization's peak T_ps within
-    ``window`` of its own front at t_h, the front being its right-most crossing of the midpoint between
-    alpha_s0 and its compacted value) and the pooled space-time fraction (time-weighted, every step, the
-    bed within ``window`` of the piston face left out), each with a Wilson 95 % interval (the pooled one
-    treats realizations as the independent units: mean fraction, interval of the mean by the bootstrap)."""
-    from . import stats
-    from .simulate import chunk_dataset
+    """P[T_ps > T_ig] of one ensemble at ``cells`` cells.
 
+    The initial porosity is sampled on the study's own grid (``cfg.grid.cells``, white noise per cell) and
+    injected piecewise-constant into the finer grids (physics.md 6.2), so every grid sees the same beds.
+    Front-following probe: each realization's peak T_ps within ``window`` of its own front at t_h (its
+    right-most crossing of the midpoint between alpha_s0 and its compacted value), with a Wilson 95 %
+    interval.  Pooled: the space-time fraction of time above T_ig (time-weighted, every step, the bed within
+    ``window`` of the piston face left out), mean over realizations with a bootstrap 95 % interval.
+    """
+    from . import stats
+    from .simulate import _run, output_times, sample_fields
+
+    base = mc_config(cfg, cfg.grid.cells, flow, sigma, realizations)
+    if cells % cfg.grid.cells:
+        raise ValueError(f"convergence.mc_cells: {cells} is not a multiple of grid.cells = {cfg.grid.cells}")
+    alpha0, _ = sample_fields(base, 0, range(realizations))
     c = mc_config(cfg, cells, flow, sigma, realizations)
-    ds = chunk_dataset(c, 0, 0, threads=threads)
-    ok = ds.status.values == 0
-    x = ds.x.values
-    t = ds.t.values
+    out = _run(c, np.repeat(alpha0, cells // cfg.grid.cells, axis=0), threads)
+    ok = out["status"] == 0
+    x = (np.arange(cells) + 0.5) * c.dx
+    t = output_times(c)
     k_h = int(np.searchsorted(t, c.analysis.probe.t, side="right") - 1)
-    a_h = ds.alpha_s.values[ok, :, k_h]
-    T_h = ds.T_ps.values[ok, :, k_h]
+    a_h = out["frames"][0, k_h][:, ok].T  # (realization, x); fields: alpha_s, T_ps (mc_config)
+    T_h = out["frames"][1, k_h][:, ok].T
     a0 = c.porosity.mean
     peaks = np.full(a_h.shape[0], np.nan)
     for r in range(a_h.shape[0]):
@@ -249,13 +263,13 @@ def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
     k = np.array([(peaks[np.isfinite(peaks)] > thr).sum() for thr in T_ig])
     lo, hi = stats.wilson_interval(k, np.full_like(k, n))
     keep = x > window
-    ta = ds.time_above.transpose("realization", "x", "T_ig").values[ok][:, keep, :]
-    frac = ta.mean(axis=1) / c.time.t_end  # (realization, T_ig)
+    ta = np.transpose(out["time_above"], (2, 1, 0))[ok][:, keep, :]  # (realization, x, T_ig)
+    frac = ta.mean(axis=1) / c.time.t_end
     pooled = frac.mean(axis=0)
     plo, phi = np.array([stats.bootstrap_mean_interval(frac[:, q]) for q in range(T_ig.size)]).T
     return dict(P_front=k / max(n, 1), P_front_lo=lo, P_front_hi=hi, P_pooled=pooled, P_pooled_lo=plo,
                 P_pooled_hi=phi, n_ok=int(ok.sum()), n_failed=int((~ok).sum()), T_ig=T_ig,
-                wall_time=float(ds.attrs.get("wall_time_s", np.nan)))
+                wall_time=float(out["wall_time"]))
 
 
 def _mc_task(args):
@@ -337,12 +351,13 @@ def run_study(cfg, study, jobs=1, log=None):
     data["excess_order"] = (dims, order, {"units": "1", "long_name": "observed order of the excess from the "
                                           "triple of grids ending at this one"})
     data["excess_richardson"] = (dims[1:], rich, {"units": "K", "long_name": "Richardson estimate of the "
-                                                  "excess from the two finest grids (NaN where the order is not positive)"})
+                                                  "excess from the two finest grids (NaN where the order is "
+                                                  "not positive)"})
     data["excess_change_finest"] = (dims[1:], fine, {"units": "1", "long_name": "relative change of the excess "
                                                      "between the two finest grids"})
-    data["excess_change_half_cfl"] = (dims[1:], cfl_change, {"units": "1", "long_name": "relative change of "
-                                                             "the excess at the finest grid when the CFL number is multiplied by cfl_factor (F2 at the configured "
-                                                             "rate only; NaN elsewhere)"})
+    data["excess_change_half_cfl"] = (dims[1:], cfl_change, {
+        "units": "1", "long_name": "relative change of the excess at the finest grid when the CFL number is "
+                                   "multiplied by cfl_factor (F2 at the configured rate only; NaN elsewhere)"})
     # Monte Carlo part: F0 and F2 at the configured rate
     mc_cells = list(study["mc_cells"])
     sig = [float(s) for s in study["mc_sigma"]]
@@ -418,6 +433,8 @@ def convergence_figure(ds, path):
         ax[1].text(n[0], v, lab, fontsize=7, va="bottom", color="0.3")
     for a in ax[:2]:
         a.set_xscale("log", base=2)
+        a.set_xticks(n, [str(v) for v in n])
+        a.minorticks_off()
         a.set_xlabel("cells (1.6 cm bed)")
         a.legend(fontsize=7)
     ax[0].set_ylabel("peak T_ps - T_c over bed material (K)")
@@ -437,7 +454,9 @@ def convergence_figure(ds, path):
                            ls="-", capsize=3, label=f"{'F0' if flow == 'kapila' else 'F2'}, sigma = {sg:g}")
             k += 1
     ax[2].set_xscale("log", base=2)
-    ax[2].set_xlabel("cells")
+    ax[2].set_xticks(m, [str(v) for v in m])
+    ax[2].minorticks_off()
+    ax[2].set_xlabel("cells (beds sampled on the coarsest grid)")
     ax[2].set_ylabel(f"P[T_ps > {thr:g} K], front-following probe")
     ax[2].set_title(f"exceedance ({int(ds.attrs.get('mc_realizations', 0))} realizations, 95 % Wilson)")
     ax[2].set_ylim(-0.02, 1.02)

@@ -38,7 +38,9 @@ def _cli(args, capsys):
     (["porosity.bounds=[0.9, 0.5]"], "porosity.bounds"),
     (["porosity.sigma=[-0.1]"], "porosity.sigma"),
     (["nonsense"], "nonsense"),
-    (["model.flow=finite_rate"], "model.flow"),  # valid in the contract, not implemented: refused up front
+    (["model.flow=kapila_configuration"], "model.flow"),  # valid in the contract, not implemented: refused
+    (["model.compaction.mu_acc=-0.1"], "model.compaction.mu_acc"),
+    (["model.compaction.tau=0.0"], "model.compaction.tau"),
 ])
 def test_bad_config_is_one_line_per_error_exit_2_and_no_output(sets, key, tmp_path, capsys):
     out = tmp_path / "never.nc"
