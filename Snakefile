@@ -232,3 +232,25 @@ rule rare_figure:
         ENV
     shell:
         "hotspots rare-figure {input.config} --product {input.product} -o {output} --mc {params.mc} 2> {log}"
+
+
+# Mesh-convergence study (issue 11, docs/finite_rate.md): `snakemake --cores 2 convergence`.  Its own study
+# file, independent of the study selected above; outputs under results/convergence/.
+CONVERGENCE = "configs/convergence.yaml"
+
+
+rule convergence:
+    input:
+        CONVERGENCE,
+    output:
+        nc="results/convergence/products/convergence.nc",
+        fig=report("results/convergence/figures/convergence.png", category="Convergence"),
+    log:
+        "results/convergence/logs/convergence.log",
+    benchmark:
+        "results/convergence/benchmarks/convergence.tsv"
+    threads: 2
+    conda:
+        ENV
+    shell:
+        "hotspots convergence {input} -o {output.nc} --figure {output.fig} --jobs {threads} 2> {log}"

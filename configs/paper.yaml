@@ -11,6 +11,7 @@ model:
   limiter: minmod
   cfl: 0.5
   star_state: isentrope       # phase states in the HLLC star regions (physics.md 4.2)
+  compaction: {mu_acc: 0.3, tau: null}   # F2 only (flow: finite_rate, docs/finite_rate.md); tau (s) replaces mu_acc
 materials:                    # stiffened gas: p = (gamma-1) rho e - gamma p_inf; T = (p+p_inf)/((gamma-1) rho cv)
   solid: {gamma: 5.5, p_inf: 3.1139e9, cv: 1212.1, rho: 1903.0}   # HMX (ECOGEN SG_HMX); cv gives T(1 bar) = 300 K
   gas:   {gamma: 1.4, p_inf: 0.0,      cv: 718.0,  rho: 1.1606}   # air at 1 bar, 300 K

@@ -115,7 +115,7 @@ INITIAL_TYPES = ("uniform", "riemann")
 BOUNDARY_TYPES = ("piston", "wall", "transmissive")
 PREFACTORS = ("gas_mass_fraction", "solid_mass_fraction")
 FIELD_TYPES = ("white_noise", "exponential", "gaussian")
-OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction")
+OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction", "T_c")
 DTYPES = ("float32", "float64")
 RARE_METHODS = ("subset",)
 RARE_PERFORMANCES = ("T_ps_max", "front_probe")
@@ -129,7 +129,8 @@ _SIDE_KEYS = ("type", "velocity")
 _SCHEMA: dict[str, Any] = {
     "study": None,
     "preset": None,
-    "model": dict.fromkeys(("flow", "order", "limiter", "cfl", "star_state")),
+    "model": {**dict.fromkeys(("flow", "order", "limiter", "cfl", "star_state")),
+              "compaction": dict.fromkeys(("mu_acc", "tau"))},
     "materials": {"solid": dict.fromkeys(_PHASE_KEYS), "gas": dict.fromkeys(_PHASE_KEYS)},
     "configuration_energy": dict.fromkeys(("A", "m", "n", "alpha_s0")),
     "grid": dict.fromkeys(("length", "cells")),
@@ -430,10 +431,12 @@ class Model:
     limiter: str
     cfl: float
     star_state: str
+    mu_acc: float = DEFAULT_MU_ACC  # model.compaction.mu_acc (F2)
+    tau: float | None = None  # model.compaction.tau (F2): a fixed relaxation time (s), or None
 
     def to_dict(self) -> dict[str, Any]:
         return {"flow": self.flow, "order": self.order, "limiter": self.limiter, "cfl": self.cfl,
-                "star_state": self.star_state}
+                "star_state": self.star_state, "compaction": {"mu_acc": self.mu_acc, "tau": self.tau}}
 
 
 @dataclass(frozen=True)
@@ -881,6 +884,9 @@ def yaml_load(text: str) -> Any:
 
 
 DEFAULTS: dict[str, Any] = _load_defaults()
+#: Default F2 rate coefficient (docs/finite_rate.md), from configs/paper.yaml: a choice, 30x the 0.01 of the
+#: authors' code comments, which gives a compaction front whose 10-90 % width is about 1 mm.
+DEFAULT_MU_ACC: float = float(DEFAULTS["model"]["compaction"]["mu_acc"])
 
 
 def _yaml_problem(exc: BaseException, text: str) -> str:
@@ -1071,7 +1077,17 @@ def _check_model(ck: _Checker, v: Any) -> Model | None:
         _float(ck, d, "cfl", "model", 0.0, 1.0, hi_open=False),
         _choice(ck, d, "star_state", "model", STAR_STATES),
     )
-    return None if None in values else Model(*values)
+    mu_acc, tau = DEFAULT_MU_ACC, None
+    comp = d.get("compaction", _MISSING)
+    if comp is not _MISSING:
+        cd = ck.block(comp, "model.compaction", _SCHEMA["model"]["compaction"])
+        if cd is None:
+            return None
+        mu_acc = _float(ck, cd, "mu_acc", "model.compaction", 0.0, lo_open=False)
+        tau = _float(ck, cd, "tau", "model.compaction", 0.0, optional=True)
+        if mu_acc is None:
+            return None
+    return None if None in values else Model(*values, mu_acc=mu_acc, tau=tau)
 
 
 def _check_phase(ck: _Checker, v: Any, path: str) -> Phase | None:

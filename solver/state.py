@@ -27,7 +27,10 @@ in the initial bed, advected with the mixture mass like n_g.  A cell holds bed m
 f < BED_FRACTION (the rule every statistic uses, physics.md 6.4).
 
 Primitive state ``W`` (what MUSCL reconstructs, physics.md 4.4): alpha_s, rho_s, rho_g, u, p and the
-specific scalars n_g = N_g/rho (pores per kg), E_hs (J per kg of solid) and the inflow fraction f.
+specific scalars n_g = N_g/rho (pores per kg), E_hs (J per kg of solid) and the inflow fraction f, then the
+pressure disequilibrium dp = p_s - p_g.  ``p`` is the mixture stress P = alpha_s p_s + alpha_g p_g, so the
+phase pressures are p_s = P + alpha_g dp and p_g = P - alpha_s dp; under instantaneous relaxation (F0)
+dp = 0 and p_s = p_g = P exactly (docs/finite_rate.md).
 """
 
 NG = 2  # ghost cells per side (MUSCL needs two)
@@ -66,7 +69,8 @@ W_P = 4
 W_NG = 5
 W_EHS = 6
 W_INF = 7
-NPRIM = 8
+W_DP = 8  # p_s - p_g: 0 under instantaneous relaxation (F0), finite under F2 (physics.md 1.3)
+NPRIM = 9
 
 # a cell holds bed material (not material injected through the piston face) where inflow_fraction < this
 BED_FRACTION = 0.5
@@ -96,7 +100,8 @@ F_T_PS = 5
 F_RATE = 6
 F_E_HS = 7
 F_INFLOW = 8
-FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction")
+F_T_C = 9  # core temperature on the solid Hugoniot at p_s (physics.md 5.3): T_ps - T_c is the excess
+FIELD_NAMES = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction", "T_c")
 
 # boundary codes
 BC_PISTON = 0
@@ -107,3 +112,9 @@ BOUNDARY_CODES = {"piston": BC_PISTON, "wall": BC_WALL, "transmissive": BC_TRANS
 LIMITER_CODES = {"minmod": 0, "vanleer": 1}
 STAR_CODES = {"isentrope": 0, "hugoniot": 1}
 PREFACTOR_CODES = {"gas_mass_fraction": 0, "solid_mass_fraction": 1}
+
+# flow models (params.Params.flow): instantaneous pressure relaxation (F0, physics.md 4.3) or the
+# finite-rate compaction law of F2 (physics.md 1.3, docs/finite_rate.md)
+FLOW_INSTANT = 0
+FLOW_FINITE_RATE = 2
+FLOW_CODES = {"kapila": FLOW_INSTANT, "finite_rate": FLOW_FINITE_RATE}

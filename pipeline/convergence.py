@@ -1,0 +1,467 @@
+"""Mesh-convergence study of the hot-spot excess (issue 11; docs/finite_rate.md).
+
+The deterministic uniform bed is run at several grids, for F0 and for F2 at several multiples of the
+configured rate, and each run is reduced to the quantities whose convergence is claimed:
+
+- ``excess``: the peak hot-spot excess max (T_ps - T_c) over the output frames and over bed material,
+  i.e. cells with x > v_p t + ``margin`` (the bed's left edge, the piston face, moves at v_p on the fixed
+  grid; material left of it entered through the piston face) at times t >= ``t_min``;
+- ``E_hs``: the hot-spot heat per unit solid mass behind the front at t_end (median over the compacted bed
+  material, between the piston face + margin and the middle of the way to the front);
+- ``front_speed``: least-squares speed of the mid-level crossing of alpha_s over the last half of the run,
+  and ``front_speed_first``/``front_speed_last`` over its two quarters (a steady front has equal ones);
+- ``front_width``: distance between the 10 % and the 90 % crossings of alpha_s at t_end, between
+  alpha_s0 and the compacted value ``alpha_s1`` (the same median as E_hs);
+- ``P1``: the mixture stress behind the front (same median).
+
+The observed order from three successive grids (ratio 2) is p = log2((f1 - f2)/(f2 - f3)), the Richardson
+estimate f3 + (f3 - f2)/(2^p - 1) (meaningful where p > 0 and the differences have one sign).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def crossing(x, profile, level):
+    """Right-most position where ``profile`` crosses ``level``, linearly interpolated between cells."""
+    above = (profile - level) > 0
+    idx = np.where(above[:-1] != above[1:])[0]
+    if idx.size == 0:
+        return math.nan
+    i = idx.max()
+    f = (level - profile[i]) / (profile[i + 1] - profile[i])
+    return float(x[i] + f * (x[i + 1] - x[i]))
+
+
+def _speed(t, pos):
+    ok = np.isfinite(pos)
+    if ok.sum() < 3:
+        return math.nan
+    return float(np.polyfit(t[ok], pos[ok], 1)[0])
+
+
+def run_metrics(ds, alpha_s0, v_p, margin=1.0e-3, t_min=4.0e-6):
+    """The metrics of the module docstring from one deterministic dataset with fields alpha_s, p, T_ps,
+    T_c and E_hs (dims x, t)."""
+    x = ds.x.values
+    t = ds.t.values
+    a = ds.alpha_s.transpose("x", "t").values
+    t_end = t[-1]
+    x_b = v_p * t_end + margin
+    bed = x > x_b
+    a_end = a[:, -1]
+    a_max = float(np.nanmax(a_end[bed]))
+    x_mid = crossing(x, a_end, alpha_s0 + 0.5 * (a_max - alpha_s0))
+    behind = bed & (x < x_b + 0.5 * (x_mid - x_b))
+    if not behind.any():
+        behind = bed & (x < x_mid)
+    alpha_s1 = float(np.median(a_end[behind]))
+    lev = lambda f: alpha_s0 + f * (alpha_s1 - alpha_s0)  # noqa: E731
+    x10 = crossing(x, a_end, lev(0.1))
+    x90 = crossing(x, a_end, lev(0.9))
+    sel = t >= 0.5 * t_end
+    pos = np.array([crossing(x, a[:, k], lev(0.5)) for k in range(t.size)])
+    half = t >= 0.75 * t_end
+    speed = _speed(t[sel], pos[sel])
+    speed_first = _speed(t[sel & ~half], pos[sel & ~half])
+    speed_last = _speed(t[half], pos[half])
+    ex = (ds.T_ps - ds.T_c).transpose("x", "t").values
+    region = (x[:, None] > v_p * t[None, :] + margin) & (t[None, :] >= t_min)
+    ex_r = np.where(region, ex, -np.inf)
+    k = int(np.argmax(ex_r))
+    i, n = np.unravel_index(k, ex_r.shape)
+    E_hs = float(np.median(ds.E_hs.transpose("x", "t").values[behind, -1]))
+    P1 = float(np.median(ds.p.transpose("x", "t").values[behind, -1]))
+    return dict(excess=float(ex_r[i, n]), excess_x=float(x[i]), excess_t=float(t[n]), E_hs=E_hs,
+                front_speed=speed, front_speed_first=speed_first, front_speed_last=speed_last,
+                front_width=float(x10 - x90), alpha_s1=alpha_s1, P1=P1)
+
+
+def observed_order(f):
+    """Observed orders p_k from successive triples of a sequence on grids refined by 2 (NaN where the
+    differences change sign or vanish)."""
+    f = np.asarray(f, float)
+    out = np.full(f.size, np.nan)
+    for k in range(2, f.size):
+        d1 = f[k - 2] - f[k - 1]
+        d2 = f[k - 1] - f[k]
+        if d1 != 0 and d2 != 0 and d1 * d2 > 0:
+            out[k] = math.log2(d1 / d2)
+    return out
+
+
+def richardson(f, p):
+    """Richardson estimate from the two finest values with order p (NaN if p is not positive)."""
+    f = np.asarray(f, float)
+    if not (p > 0) or f.size < 2:
+        return math.nan
+    return float(f[-1] + (f[-1] - f[-2]) / (2.0 ** p - 1.0))
+
+
+def deterministic_config(cfg, cells, flow, rate_factor, cfl=None):
+    """The uniform-bed (porosity: null) deterministic variant of ``cfg`` at ``cells`` cells, ``flow`` and
+    mu_acc times ``rate_factor`` (F2), with the fields the metrics need."""
+    from .config import config_from_dict
+
+    d = cfg.to_dict()
+    d["porosity"] = None
+    d["grid"]["cells"] = int(cells)
+    d["model"]["flow"] = flow
+    d["model"]["compaction"]["mu_acc"] = float(cfg.model.mu_acc) * float(rate_factor)
+    if cfg.model.tau:
+        d["model"]["compaction"]["tau"] = float(cfg.model.tau) / float(rate_factor)
+    if cfl is not None:
+        d["model"]["cfl"] = float(cfl)
+    d["output"]["fields"] = ["alpha_s", "p", "T_ps", "T_c", "E_hs"]
+    d["output"]["dtype"] = "float64"
+    return config_from_dict(d)
+
+
+def deterministic_row(cfg, cells, flow, rate_factor, cfl=None):
+    """Metrics (run_metrics) and wall time of one deterministic run."""
+    import time
+
+    from .simulate import deterministic_dataset
+
+    c = deterministic_config(cfg, cells, flow, rate_factor, cfl)
+    t0 = time.perf_counter()
+    ds = deterministic_dataset(c)
+    m = run_metrics(ds, c.initial.alpha_s, float(c.boundary.left.velocity or 0.0))
+    m["wall_time"] = time.perf_counter() - t0
+    return m
+
+
+# ----------------------------------------------------------------------------------------------------
+# The study (``hotspots convergence``): configs/convergence.yaml is a study config plus a ``convergence:``
+# block with the keys below (defaults here).
+# ----------------------------------------------------------------------------------------------------
+
+STUDY_DEFAULTS = {
+    "cells": [200, 400, 800, 1600],  # deterministic grids (F0 and F2)
+    "rate_factors": [1.0 / 3.0, 1.0, 3.0],  # F2 at mu_acc times these
+    "cfl_factor": 0.5,  # the CFL check: the finest grid again at cfl times this (F2, rate factor 1)
+    "mc_cells": [200, 400, 800],  # Monte Carlo grids (F0 and F2 at the configured rate)
+    "mc_sigma": [0.01, 0.03],
+    "mc_realizations": 200,
+    "front_window": 1.6e-4,  # m: the front-following probe takes the peak T_ps within this of each front
+}
+FLOWS = ("kapila", "finite_rate")
+
+
+def load_study(path, overrides=()):
+    """(Config, study dict) from a convergence YAML: the ``convergence:`` block is split off and checked,
+    the rest is an ordinary study config."""
+    from pathlib import Path
+
+    from .config import ConfigError, config_from_dict, yaml_load
+
+    raw = yaml_load(Path(path).read_text())
+    if not isinstance(raw, dict):
+        raise ConfigError([f"{path}: expected a mapping"])
+    block = raw.pop("convergence", None) or {}
+    errors = []
+    if not isinstance(block, dict):
+        raise ConfigError(["convergence: expected a mapping"])
+    study = dict(STUDY_DEFAULTS)
+    for k, v in block.items():
+        if k not in STUDY_DEFAULTS:
+            errors.append(f"convergence.{k}: unknown key (valid keys: {', '.join(STUDY_DEFAULTS)})")
+            continue
+        study[k] = v
+    for k in ("cells", "mc_cells"):
+        v = study[k]
+        if not (isinstance(v, list) and v and all(isinstance(n, int) and n >= 16 for n in v)
+                and all(b == 2 * a for a, b in zip(v, v[1:]))):
+            errors.append(f"convergence.{k}: expected a list of integers >= 16, each twice the previous, got {v!r}")
+    grid = raw.get("grid", {}).get("cells") if isinstance(raw.get("grid"), dict) else None
+    if isinstance(grid, int) and isinstance(study["mc_cells"], list):
+        bad = [n for n in study["mc_cells"] if isinstance(n, int) and n % grid]
+        if bad:
+            errors.append(f"convergence.mc_cells: expected multiples of grid.cells = {grid} (the beds are "
+                          f"sampled on that grid and injected piecewise-constant), got {bad}")
+    for k in ("rate_factors", "mc_sigma"):
+        v = study[k]
+        if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and x > 0 for x in v)):
+            errors.append(f"convergence.{k}: expected a non-empty list of floats > 0, got {v!r}")
+    for k in ("cfl_factor", "front_window"):
+        if not (isinstance(study[k], (int, float)) and study[k] > 0):
+            errors.append(f"convergence.{k}: expected a float > 0, got {study[k]!r}")
+    if not (isinstance(study["mc_realizations"], int) and study["mc_realizations"] >= 1):
+        errors.append(f"convergence.mc_realizations: expected an integer >= 1, got {study['mc_realizations']!r}")
+    if errors:
+        raise ConfigError(errors)
+    cfg = config_from_dict(raw, overrides)
+    if cfg.porosity is None:
+        raise ConfigError(["porosity: the convergence study needs a porosity block (its Monte Carlo part)"])
+    return cfg, study
+
+
+def _det_task(args):
+    cfg_yaml, cells, flow, rf, cfl = args
+    from .config import config_from_dict, yaml_load
+
+    return deterministic_row(config_from_dict(yaml_load(cfg_yaml)), cells, flow, rf, cfl)
+
+
+def mc_config(cfg, cells, flow, sigma, realizations):
+    """The Monte Carlo variant of ``cfg``: one sigma, one chunk of ``realizations``, at ``cells`` cells.
+
+    The initial field is sampled per cell of the grid (white noise per cell, as the study does)."""
+    from .config import config_from_dict
+
+    d = cfg.to_dict()
+    d["grid"]["cells"] = int(cells)
+    d["model"]["flow"] = flow
+    d["porosity"]["sigma"] = [float(sigma)]
+    d["monte_carlo"]["realizations"] = int(realizations)
+    d["monte_carlo"]["chunk_size"] = int(realizations)
+    d["output"]["fields"] = ["alpha_s", "T_ps"]
+    d["output"]["dtype"] = "float32"
+    # frames only at t_h/2, t_h, 3 t_h/2 ...: the probe needs the frame at t_h, the pooled statistics come
+    # from the exact per-step accumulators, and every frame of a fine ensemble costs cells x realizations
+    d["time"]["output_interval"] = 0.5 * float(cfg.analysis.probe.t)
+    return config_from_dict(d)
+
+
+def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
+    """P[T_ps > T_ig] of one ensemble at ``cells`` cells.
+
+    The initial porosity is sampled on the study's own grid (``cfg.grid.cells``, white noise per cell) and
+    injected piecewise-constant into the finer grids (physics.md 6.2), so every grid sees the same beds.
+    Front-following probe: each realization's peak T_ps within ``window`` of its own front at t_h (its
+    right-most crossing of the midpoint between alpha_s0 and its compacted value), with a Wilson 95 %
+    interval.  Pooled: the space-time fraction of time above T_ig (time-weighted, every step, the bed within
+    ``window`` of the piston face left out), mean over realizations with a bootstrap 95 % interval.
+    """
+    from . import stats
+    from .simulate import _run, output_times, sample_fields
+
+    base = mc_config(cfg, cfg.grid.cells, flow, sigma, realizations)
+    if cells % cfg.grid.cells:
+        raise ValueError(f"convergence.mc_cells: {cells} is not a multiple of grid.cells = {cfg.grid.cells}")
+    alpha0, _ = sample_fields(base, 0, range(realizations))
+    c = mc_config(cfg, cells, flow, sigma, realizations)
+    out = _run(c, np.repeat(alpha0, cells // cfg.grid.cells, axis=0), threads)
+    ok = out["status"] == 0
+    x = (np.arange(cells) + 0.5) * c.dx
+    t = output_times(c)
+    k_h = int(np.searchsorted(t, c.analysis.probe.t, side="right") - 1)
+    a_h = out["frames"][0, k_h][:, ok].T  # (realization, x); fields: alpha_s, T_ps (mc_config)
+    T_h = out["frames"][1, k_h][:, ok].T
+    a0 = c.porosity.mean
+    peaks = np.full(a_h.shape[0], np.nan)
+    for r in range(a_h.shape[0]):
+        a_max = float(np.max(a_h[r]))
+        xf = crossing(x, a_h[r], a0 + 0.5 * (a_max - a0))
+        if np.isfinite(xf):
+            near = np.abs(x - xf) <= window
+            peaks[r] = T_h[r, near].max()
+    T_ig = np.asarray(c.analysis.T_ig, float)
+    n = int(np.isfinite(peaks).sum())
+    k = np.array([(peaks[np.isfinite(peaks)] > thr).sum() for thr in T_ig])
+    lo, hi = stats.wilson_interval(k, np.full_like(k, n))
+    keep = x > window
+    ta = np.transpose(out["time_above"], (2, 1, 0))[ok][:, keep, :]  # (realization, x, T_ig)
+    frac = ta.mean(axis=1) / c.time.t_end
+    pooled = frac.mean(axis=0)
+    plo, phi = np.array([stats.bootstrap_mean_interval(frac[:, q]) for q in range(T_ig.size)]).T
+    return dict(P_front=k / max(n, 1), P_front_lo=lo, P_front_hi=hi, P_pooled=pooled, P_pooled_lo=plo,
+                P_pooled_hi=phi, n_ok=int(ok.sum()), n_failed=int((~ok).sum()), T_ig=T_ig,
+                wall_time=float(out["wall_time"]))
+
+
+def _mc_task(args):
+    cfg_yaml, n, flow, sigma, realizations, window = args
+    from .config import config_from_dict, yaml_load
+
+    return mc_row(config_from_dict(yaml_load(cfg_yaml)), n, flow, sigma, realizations, window)
+
+
+def run_study(cfg, study, jobs=1, log=None):
+    """The whole study as an xarray Dataset (the ``convergence.nc`` product)."""
+    import xarray as xr
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .simulate import _attrs
+
+    say = log or (lambda *a: None)
+    cells = list(study["cells"])
+    rfs = [float(r) for r in study["rate_factors"]]
+    tasks = []
+    for n in cells:
+        tasks.append((n, "kapila", 1.0, None))
+        for rf in rfs:
+            tasks.append((n, "finite_rate", rf, None))
+    cfl_small = cfg.model.cfl * float(study["cfl_factor"])
+    # the CFL check at the finest grid: F2 at the configured rate (rate factor 1), where the targets apply
+    cfl_rates = [rf for rf in rfs if rf == 1.0]
+    for rf in cfl_rates:
+        tasks.append((cells[-1], "finite_rate", rf, cfl_small))
+    tasks.sort(key=lambda tk: -tk[0])  # the long runs first
+    text = cfg.to_yaml()
+    results = {}
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for tk, m in zip(tasks, ex.map(_det_task, [(text, *tk) for tk in tasks])):
+                results[tk] = m
+                say(tk, m)
+    else:
+        for tk in tasks:
+            results[tk] = _det_task((text, *tk))
+            say(tk, results[tk])
+    names = ("excess", "E_hs", "front_speed", "front_speed_first", "front_speed_last", "front_width", "alpha_s1",
+             "P1", "excess_x", "excess_t", "wall_time")
+    units = dict(excess="K", E_hs="J kg-1", front_speed="m s-1", front_speed_first="m s-1",
+                 front_speed_last="m s-1", front_width="m", alpha_s1="1", P1="Pa", excess_x="m", excess_t="s",
+                 wall_time="s")
+    long = dict(
+        excess="peak T_ps - T_c over bed material > 1 mm from the piston face, t >= 4 us (output frames)",
+        E_hs="hot-spot heat per unit solid mass behind the front at t_end (median)",
+        front_speed="speed of the alpha_s mid-level crossing, least squares over the last half of the run",
+        front_speed_first="front speed over the third quarter of the run",
+        front_speed_last="front speed over the last quarter of the run",
+        front_width="10-90 % width of the alpha_s front at t_end", alpha_s1="compacted alpha_s behind the front",
+        P1="mixture stress behind the front", excess_x="position of the peak excess",
+        excess_t="time of the peak excess", wall_time="wall time of the run")
+    shape = (len(cells), len(FLOWS), len(rfs))
+    arr = {k: np.full(shape, np.nan) for k in names}
+    for i, n in enumerate(cells):
+        for j, flow in enumerate(FLOWS):
+            for q, rf in enumerate(rfs):
+                m = results[(n, flow, 1.0 if flow == "kapila" else rf, None)]
+                for k in names:
+                    arr[k][i, j, q] = m[k]
+    dims = ("cells", "flow", "rate_factor")
+    data = {k: (dims, arr[k], {"units": units[k], "long_name": long[k]}) for k in names}
+    order = np.full(shape, np.nan)
+    rich = np.full(shape[1:], np.nan)
+    fine = np.full(shape[1:], np.nan)
+    cfl_change = np.full(shape[1:], np.nan)
+    for j, flow in enumerate(FLOWS):
+        for q, rf in enumerate(rfs):
+            f = arr["excess"][:, j, q]
+            order[:, j, q] = observed_order(f)
+            rich[j, q] = richardson(f, order[-1, j, q])
+            fine[j, q] = (f[-1] - f[-2]) / f[-1] if f.size > 1 else np.nan
+            key = (cells[-1], flow, rf, cfl_small)
+            if key in results:
+                cfl_change[j, q] = (results[key]["excess"] - f[-1]) / f[-1]
+    data["excess_order"] = (dims, order, {"units": "1", "long_name": "observed order of the excess from the "
+                                          "triple of grids ending at this one"})
+    data["excess_richardson"] = (dims[1:], rich, {"units": "K", "long_name": "Richardson estimate of the "
+                                                  "excess from the two finest grids (NaN where the order is "
+                                                  "not positive)"})
+    data["excess_change_finest"] = (dims[1:], fine, {"units": "1", "long_name": "relative change of the excess "
+                                                     "between the two finest grids"})
+    data["excess_change_half_cfl"] = (dims[1:], cfl_change, {
+        "units": "1", "long_name": "relative change of the excess at the finest grid when the CFL number is "
+                                   "multiplied by cfl_factor (F2 at the configured rate only; NaN elsewhere)"})
+    # Monte Carlo part: F0 and F2 at the configured rate
+    mc_cells = list(study["mc_cells"])
+    sig = [float(s) for s in study["mc_sigma"]]
+    T_ig = np.asarray(cfg.analysis.T_ig, float)
+    mshape = (len(mc_cells), len(FLOWS), len(sig), T_ig.size)
+    mc = {k: np.full(mshape, np.nan) for k in ("P_front", "P_front_lo", "P_front_hi", "P_pooled", "P_pooled_lo",
+                                                 "P_pooled_hi")}
+    n_failed = np.zeros(mshape[:3], dtype=np.int64)
+    mc_wall = np.full(mshape[:3], np.nan)
+    mtasks = [(i, j, s, n, flow, sg) for i, n in enumerate(mc_cells) for j, flow in enumerate(FLOWS)
+              for s, sg in enumerate(sig)]
+    margs = [(text, n, flow, sg, int(study["mc_realizations"]), float(study["front_window"]))
+             for (_, _, _, n, flow, sg) in mtasks]
+    if jobs > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            mres = list(ex.map(_mc_task, margs))
+    else:
+        mres = [_mc_task(a) for a in margs]
+    for (i, j, s, n, flow, sg), m in zip(mtasks, mres):
+        say(("mc", n, flow, sg), {k: m[k] for k in ("P_front", "P_pooled", "n_failed", "wall_time")})
+        for k in mc:
+            mc[k][i, j, s] = m[k]
+        n_failed[i, j, s] = m["n_failed"]
+        mc_wall[i, j, s] = m["wall_time"]
+    mdims = ("mc_cells", "flow", "sigma", "T_ig")
+    mlong = dict(P_front="P[T_ps > T_ig] at the front-following probe (peak within front_window of each "
+                         "realization's own front at t_h)",
+                 P_pooled="pooled space-time fraction of time with T_ps > T_ig (time-weighted, every step)")
+    for k, v in mc.items():
+        base = k.split("_lo")[0].split("_hi")[0]
+        ln = mlong[base] if k == base else f"95 % interval of {base}, {'lower' if k.endswith('_lo') else 'upper'}"
+        data[k] = (mdims, v, {"units": "1", "long_name": ln})
+    data["mc_failed"] = (mdims[:3], n_failed, {"units": "1", "long_name": "failed realizations"})
+    data["mc_wall_time"] = (mdims[:3], mc_wall, {"units": "s", "long_name": "wall time of the ensemble"})
+    coords = {"cells": ("cells", np.asarray(cells), {"units": "1", "long_name": "grid cells"}),
+              "flow": ("flow", np.asarray(FLOWS), {"long_name": "kapila = F0 (instantaneous relaxation), "
+                                                   "finite_rate = F2"}),
+              "rate_factor": ("rate_factor", np.asarray(rfs), {"units": "1", "long_name": "F2 rate mu_acc / "
+                                                               "model.compaction.mu_acc (F0 repeats its values)"}),
+              "mc_cells": ("mc_cells", np.asarray(mc_cells), {"units": "1", "long_name": "Monte Carlo grid cells"}),
+              "sigma": ("sigma", np.asarray(sig), {"units": "1", "long_name": "std of alpha_s(x, 0)"}),
+              "T_ig": ("T_ig", T_ig, {"units": "K", "long_name": "ignition threshold"})}
+    ds = xr.Dataset(data, coords=coords, attrs=_attrs(cfg, "hotspots mesh-convergence study"))
+    ds.attrs["cfl_check"] = float(cfl_small)
+    ds.attrs["mc_realizations"] = int(study["mc_realizations"])
+    ds.attrs["front_window_m"] = float(study["front_window"])
+    ds.attrs["deterministic_bed"] = "uniform alpha_s = porosity.mean (porosity: null)"
+    return ds
+
+
+def convergence_figure(ds, path):
+    """Three panels: the peak excess against cells (F0 and F2 at each rate factor), the front speed
+    against cells with the reference speeds, and P[T_ps > T_ig] (front-following probe, lowest threshold)
+    against the Monte Carlo grid, with 95 % intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
+    n = ds.cells.values
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ax[0].plot(n, ds.excess.sel(flow="kapila").isel(rate_factor=0), "k-o", label="F0 (Kapila limit)")
+    for q, rf in enumerate(ds.rate_factor.values):
+        ax[0].plot(n, ds.excess.sel(flow="finite_rate").isel(rate_factor=q), "-s", color=colors[q],
+                   label=f"F2, rate x {rf:.3g}")
+        ax[1].plot(n, ds.front_speed.sel(flow="finite_rate").isel(rate_factor=q), "-s", color=colors[q],
+                   label=f"F2, rate x {rf:.3g}")
+    ax[1].plot(n, ds.front_speed.sel(flow="kapila").isel(rate_factor=0), "k-o", label="F0")
+    for v, lab in ((304.5, "resolved jump 304.5"), (341.8, "F0 relaxation route 341.8"),
+                   (358.0, "phase Hugoniot 358.0")):
+        ax[1].axhline(v, color="0.5", ls=":", lw=1)
+        ax[1].text(n[0], v, lab, fontsize=7, va="bottom", color="0.3")
+    for a in ax[:2]:
+        a.set_xscale("log", base=2)
+        a.set_xticks(n, [str(v) for v in n])
+        a.minorticks_off()
+        a.set_xlabel("cells (1.6 cm bed)")
+        a.legend(fontsize=7)
+    ax[0].set_ylabel("peak T_ps - T_c over bed material (K)")
+    ax[0].set_title("hot-spot excess, uniform bed")
+    ax[1].set_ylabel("front speed (m/s)")
+    ax[1].set_title("compaction front speed")
+    m = ds.mc_cells.values
+    thr = float(ds.T_ig.values[0])
+    k = 0
+    for j, flow in enumerate(ds.flow.values):
+        for s, sg in enumerate(ds.sigma.values):
+            sel = dict(flow=flow, sigma=sg, T_ig=thr)
+            y = ds.P_front.sel(**sel).values
+            lo = ds.P_front_lo.sel(**sel).values
+            hi = ds.P_front_hi.sel(**sel).values
+            ax[2].errorbar(m * (1 + 0.03 * k), y, yerr=[y - lo, hi - y], marker="o" if flow == "kapila" else "s",
+                           ls="-", capsize=3, label=f"{'F0' if flow == 'kapila' else 'F2'}, sigma = {sg:g}")
+            k += 1
+    ax[2].set_xscale("log", base=2)
+    ax[2].set_xticks(m, [str(v) for v in m])
+    ax[2].minorticks_off()
+    ax[2].set_xlabel("cells (beds sampled on the coarsest grid)")
+    ax[2].set_ylabel(f"P[T_ps > {thr:g} K], front-following probe")
+    ax[2].set_title(f"exceedance ({int(ds.attrs.get('mc_realizations', 0))} realizations, 95 % Wilson)")
+    ax[2].set_ylim(-0.02, 1.02)
+    ax[2].legend(fontsize=7)
+    fig.suptitle(f"mesh convergence, preset {ds.attrs.get('preset', '?')}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
