@@ -431,8 +431,8 @@ class Model:
     limiter: str
     cfl: float
     star_state: str
-    mu_acc: float = DEFAULT_MU_ACC  # model.compaction.mu_acc (F2)
-    tau: float | None = None  # model.compaction.tau (F2): a fixed relaxation time (s), or None
+    mu_acc: float  # model.compaction.mu_acc (F2)
+    tau: float | None  # model.compaction.tau (F2): a fixed relaxation time (s), or None
 
     def to_dict(self) -> dict[str, Any]:
         return {"flow": self.flow, "order": self.order, "limiter": self.limiter, "cfl": self.cfl,
