@@ -245,14 +245,22 @@ def _diagnostics(cfg, out, dims):
     return v
 
 
+# how a frame is sampled (solver.integrate._advance_block): the time steps do not depend on the output times,
+# so a frame at an output time inside a step interpolates linearly in time between the step's two states
+FRAME_COMMENT = ("sampled at the output times (time.output_interval), not averaged: linear interpolation in time "
+                 "between the two time steps around each output time",
+                 "sampled at the output times (time.output_interval), not averaged: the Arrhenius rate of T_ps and "
+                 "of the mass-fraction prefactor, each interpolated linearly in time between the two time steps "
+                 "around each output time")
+
+
 def _result_vars(cfg, out):
     """Labelled fields, exact accumulators and diagnostics of a batch, dims led by ``realization``."""
     data = {}
     for q, name in enumerate(saved_fields(cfg)):
         units, long = FIELD_META[name]
         data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
-                      {"units": units, "long_name": long,
-                       "comment": "sampled at the output times (time.output_interval), not averaged"})
+                      {"units": units, "long_name": long, "comment": FRAME_COMMENT[name == "rate"]})
     bed = "; bed material only (inflow_fraction < 0.5 at the end of the step)"
     step_rule = "sum over every time step of dt times the step's end value" + bed
     data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),

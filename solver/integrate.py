@@ -39,11 +39,29 @@ def hotspot_buffers(nl):
 
 
 @njit(**INLINE)
+def rate_prefactor(a, rs, rg, prm):
+    """Y of the Arrhenius rate (physics.md 6.1): Y_g (prefactor 0) or Y_s, from a cell's primitives."""
+    rho = a * rs + (1.0 - a) * rg
+    return (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
+
+
+@njit(**INLINE)
 def reaction_rate(a, rs, rg, T_ps, prm):
     """Rdot = Y Z exp(-T*/T_ps) (physics.md 6.1), Y = Y_g (prefactor 0) or Y_s, from a cell's primitives."""
-    rho = a * rs + (1.0 - a) * rg
-    Y = (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
-    return arrhenius_rate(T_ps, Y, prm.Z, prm.T_act)
+    return arrhenius_rate(T_ps, rate_prefactor(a, rs, rg, prm), prm.Z, prm.T_act)
+
+
+@njit(**INLINE)
+def record_rate_inputs(aux, W, T_ps, prm):
+    """aux[0] = T_ps and aux[1] = Y (rate_prefactor) of every cell and lane: the inputs of the rate frame at
+    an output time inside a step.  That frame is Y Z exp(-T*/T_ps) of the T_ps and Y interpolated in time,
+    so that the rate and T_ps frames obey the Arrhenius law together (an interpolated rate would not)."""
+    nx = W[W_A].shape[0] - 2 * NG
+    for j in range(nx):
+        c = j + NG
+        for r in range(W[W_A].shape[1]):
+            aux[0, j, r] = T_ps[j, r]
+            aux[1, j, r] = rate_prefactor(W[W_A][c, r], W[W_RS][c, r], W[W_RG][c, r], prm)
 
 
 @njit(**INLINE)
@@ -358,12 +376,18 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     # the time steps do not depend on the output times: every step is the CFL step, except the last one,
     # cut to land on t_end.  A frame at an output time t_k inside a step is the linear interpolation in
     # time between the step's two states, (1 - theta) f(t_n) + theta f(t_n + dt), theta = (t_k - t_n)/dt,
-    # so adding or moving output times changes no step and no accumulator (only the frames it adds).
+    # so adding or moving output times changes no step and no accumulator (only the frames it adds).  The rate
+    # frame is the Arrhenius rate of the interpolated T_ps and prefactor Y (record_rate_inputs).
     n_times = times.shape[0]
     t_end = times[n_times - 1]
     nf = field_ids.shape[0]
     f_old = np.full((nf, 1, nx, nl), np.nan)
     f_new = np.full((nf, 1, nx, nl), np.nan)
+    want_rate = False
+    for q in range(nf):
+        want_rate = want_rate or field_ids[q] == F_RATE
+    rate_old = np.full((2, nx, nl), np.nan)  # (T_ps, Y) at both ends of a step that crosses an output time
+    rate_new = np.full((2, nx, nl), np.nan)
     k_next = np.ones(nl, dtype=np.int64)  # the next output time of each lane
     t_old = np.zeros(nl)
     cross = np.zeros(nl, dtype=np.bool_)
@@ -391,6 +415,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             break
         if any_cross:
             record_frame(f_old, 0, field_ids, Wa, T_ps, st, prm, 0, nl)
+            if want_rate:
+                record_rate_inputs(rate_old, Wa, T_ps, prm)
         if second:
             # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
             stage(Ua, Ub, Wa, 0.0, dt, mask, t, st, fc, ft, smax, sk, div_b, div_a,
@@ -419,6 +445,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                 ns[r] += 1
         if any_cross:
             record_frame(f_new, 0, field_ids, Wa, T_ps, st, prm, 0, nl)
+            if want_rate:
+                record_rate_inputs(rate_new, Wa, T_ps, prm)
             for r in range(n):
                 if not (cross[r] and st[r] == 0):
                     continue
@@ -427,8 +455,14 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                     th = (times[kf] - t_old[r]) / dt[r]
                     th = 1.0 if times[kf] >= t[r] else th  # the frame at the step's end: its own values
                     for q in range(nf):
-                        for j in range(nx):
-                            frames[q, kf, j, b0 + r] = (1.0 - th) * f_old[q, 0, j, r] + th * f_new[q, 0, j, r]
+                        if field_ids[q] == F_RATE:
+                            for j in range(nx):
+                                T_th = (1.0 - th) * rate_old[0, j, r] + th * rate_new[0, j, r]
+                                Y_th = (1.0 - th) * rate_old[1, j, r] + th * rate_new[1, j, r]
+                                frames[q, kf, j, b0 + r] = arrhenius_rate(T_th, Y_th, prm.Z, prm.T_act)
+                        else:
+                            for j in range(nx):
+                                frames[q, kf, j, b0 + r] = (1.0 - th) * f_old[q, 0, j, r] + th * f_new[q, 0, j, r]
                     k_next[r] = kf + 1
     _totals(Ua, tot, dx)
     for r in range(n):

@@ -329,6 +329,11 @@ def test_lane_wise_hllc_is_the_scalar_flux_bit_for_bit(order, hugoniot, fixed, s
     W[S.W_P][:] = 10 ** rng.uniform(5, 9, (ncell, nl))
     W[S.W_NG][:] = 1e11 * rng.uniform(0.5, 2, (ncell, nl))
     W[S.W_EHS][:] = rng.uniform(0, 500, (ncell, nl))
+    # the inflow tracer rides on the upwind mass flux like n_g: with the tracer equal to n_g its flux must be
+    # F_NGP bit for bit (the tracer of the wrong side, or another mass flux, fails); dp = p_s - p_g = 0, the
+    # equilibrium states riemann.hllc_flux takes
+    W[S.W_INF][:] = W[S.W_NG]
+    W[S.W_DP][:] = 0.0
     W[S.W_U][:, :4] = [[4000.0], [4000.0], [-4000.0], [-4000.0], [4000.0], [4000.0]]  # supersonic faces
     W[S.W_U][:3, 4:8], W[S.W_U][3:, 4:8] = 3000.0, -3000.0  # head-on: strong compression at face 3
     F, Sl, WL, WR, HW = face_buffers(ncell, nl)
@@ -340,9 +345,11 @@ def test_lane_wise_hllc_is_the_scalar_flux_bit_for_bit(order, hugoniot, fixed, s
         for k in range(S.NPRIM):
             assert np.array_equal(WL[k], W[k][c - 1]) and np.array_equal(WR[k], W[k][c])
     rows = (S.A_S, S.ARS, S.ARG, S.MOM, S.ENE, S.ARES, S.AREG, S.NGP, S.EHS, F_USTAR)
+    assert np.array_equal(F[S.INF][0], F[S.NGP][0])
+    hllc_prims = (S.W_A, S.W_RS, S.W_RG, S.W_U, S.W_P, S.W_NG, S.W_EHS)  # the primitives hllc_flux takes
     for r in range(nl):
-        left = [WL[k][r] for k in range(S.NPRIM)]
-        right = [WR[k][r] for k in range(S.NPRIM)]
+        left = [WL[k][r] for k in hllc_prims]
+        right = [WR[k][r] for k in hllc_prims]
         ref = hllc_flux(*left, *right, g1, pi1, g2, pi2, hugoniot, fixed, s_fixed)
         got = [F[q][0, r] for q in rows]
         assert np.array_equal(np.array(got), np.array(ref), equal_nan=True), (r, np.array(got) - np.array(ref))
