@@ -306,8 +306,14 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
                                               second, vanleer)
         uL, uR, s_u[cur, r] = _reconstruct(w_u[c - 1, r], w_u[c, r], w_u[c + 1, r], s_u[prev, r], second,
                                            vanleer)
-        pL, pR, s_p[cur, r] = _reconstruct(w_p[c - 1, r], w_p[c, r], w_p[c + 1, r], s_p[prev, r], second,
-                                           vanleer)
+        # the gas pressure p_g = P - alpha_s dp is reconstructed in place of P, and P is formed at the face
+        # (docs/finite_rate.md, reconstruction): p_g (p_inf = 0) has no stiffening margin, and P_f - a_f dp_f
+        # from independently limited P, a, dp leaves the range of the cells' p_g where |dp| >> p_g.  Under
+        # F0 dp = 0, so p_g = P and P_f = p_g,f bit for bit.
+        pgL, pgR, s_p[cur, r] = _reconstruct(w_p[c - 1, r] - w_a[c - 1, r] * w_dp[c - 1, r],
+                                             w_p[c, r] - w_a[c, r] * w_dp[c, r],
+                                             w_p[c + 1, r] - w_a[c + 1, r] * w_dp[c + 1, r], s_p[prev, r],
+                                             second, vanleer)
         WL[W_NG][r], WR[W_NG][r], s_ng[cur, r] = _reconstruct(w_ng[c - 1, r], w_ng[c, r], w_ng[c + 1, r],
                                                               s_ng[prev, r], second, vanleer)
         WL[W_EHS][r], WR[W_EHS][r], s_eh[cur, r] = _reconstruct(w_eh[c - 1, r], w_eh[c, r], w_eh[c + 1, r],
@@ -316,6 +322,8 @@ def _face_states_all(W, c, WL, WR, S, cur, HW, g1, pi1, g2, pi2, second, vanleer
                                               second, vanleer)
         WL[W_INF][r], WR[W_INF][r], s_f[cur, r] = _reconstruct(w_f[c - 1, r], w_f[c, r], w_f[c + 1, r],
                                                                s_f[prev, r], second, vanleer)
+        pL = pgL + aL * dpL
+        pR = pgR + aR * dpR
         WL[W_A][r], WL[W_RS][r], WL[W_RG][r], WL[W_U][r], WL[W_P][r] = aL, rsL, rgL, uL, pL
         WR[W_A][r], WR[W_RS][r], WR[W_RG][r], WR[W_U][r], WR[W_P][r] = aR, rsR, rgR, uR, pR
         WL[W_DP][r], WR[W_DP][r] = dpL, dpR
