@@ -196,3 +196,45 @@ def test_observed_order_and_richardson_on_an_exact_sequence():
     assert np.isnan(p[:2]).all() and p[2:] == pytest.approx(1.5, rel=1e-12)
     assert richardson(f, p[-1]) == pytest.approx(10.0, rel=1e-12)
     assert np.isnan(observed_order([1.0, 2.0, 1.5])[2])  # differences of both signs: no order
+
+
+def test_face_gas_pressure_stays_within_the_cells_gas_pressures():
+    """MUSCL face states of a non-equilibrium state: the gas pressure p_g = P - alpha_s dp at a face lies
+    within its cells' p_g.  Here p_g = 1 bar in every cell while dp ~ 7e7 Pa and alpha_s vary, as behind a
+    piston start-up in a white-noise bed; limiting P, alpha_s and dp each on its own would put
+    p_g = -4.2 MPa at the face (computed by hand)."""
+    from solver.scheme import NHW, _face_states_all
+    from solver.state import NPRIM, W_A, W_DP, W_P, W_RG, W_RS, W_U
+
+    a = np.array([0.761, 0.87, 0.856])
+    dp = np.array([79.0e6, 69.0e6, 47.0e6])
+    p_g = 1.0e5
+    W = np.zeros((NPRIM, 3, 1))
+    W[W_A, :, 0] = a
+    W[W_DP, :, 0] = dp
+    W[W_P, :, 0] = p_g + a * dp
+    W[W_RS, :, 0] = 1903.0
+    W[W_RG, :, 0] = 1.1606
+    W[W_U, :, 0] = 0.0
+    WL = np.zeros((NPRIM, 1))
+    WR = np.zeros((NPRIM, 1))
+    S = np.zeros((NPRIM, 2, 1))
+    HW = np.zeros((NHW, 1))
+    _face_states_all.py_func(W, 1, WL, WR, S, 0, HW, G1, PI1, G2, PI2, True, False)
+    for side in (WL, WR):
+        pg_face = side[W_P][0] - side[W_A][0] * side[W_DP][0]
+        assert abs(pg_face - p_g) < 1.0  # round-off of P ~ 6e7 only
+
+
+def test_piston_start_up_on_a_white_noise_bed_stays_admissible():
+    """Realization 2 of sigma = 0.05 (configs/converged.yaml, 800 cells) failed with an inadmissible
+    relaxed pressure at t = 0.11 us, 5 cells from the piston: the gas energy of the cell went negative."""
+    from pipeline.config import load_config
+    from pipeline.simulate import sample_fields
+    from pathlib import Path
+
+    cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "converged.yaml",
+                      ["time.t_end=2.5e-7", "time.output_interval=1.25e-7", "analysis.probe.t=1.25e-7"])
+    fields, _ = sample_fields(cfg, 4, [2])
+    ds = deterministic_dataset(cfg, alpha_s=fields[:, 0])
+    assert int(ds.status.values) == 0
