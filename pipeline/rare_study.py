@@ -11,7 +11,6 @@ Performance functions (one is chosen by ``rare_event.performance``; both are rec
 
 - ``T_ps_max``: max over bed cells and all time steps of T_ps, the solver's exact per-step accumulator
   ``T_ps_max``, which only counts a cell while it holds bed material (inflow_fraction < 0.5, physics.md 6.4).
-  (Bed material only: this must switch to the inflow tracer of issue 12 when it exists.)
 - ``front_probe``: the front-following probe of the products (physics.md 11): each realization's peak
   T_ps within +-2 cells of its own front at t_h, the front being where its alpha_s, scanned from the
   piston, first falls below the level halfway between the mean alpha_s and the compacted alpha_s. The
