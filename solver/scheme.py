@@ -48,6 +48,17 @@ NFLUX = NVAR + 1
 
 
 @njit(**INLINE)
+def face_boundary(f, nx, prm):
+    """(fixed, s_fixed) of face f of nx + 1: a wall or piston face (f = 0 or nx, not transmissive) has the
+    exact contact speed s_fixed (0 at a wall, the piston velocity at a piston, physics.md 4.5)."""
+    if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
+        return True, prm.v_left if prm.bc_left == BC_PISTON else 0.0
+    if f == nx and prm.bc_right != BC_TRANSMISSIVE:
+        return True, prm.v_right if prm.bc_right == BC_PISTON else 0.0
+    return False, 0.0
+
+
+@njit(**INLINE)
 def _fail(status, fail_cell, fail_time, r, code, cell, t):
     if status[r] == 0:
         status[r] = code
@@ -476,14 +487,7 @@ def stage(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, smax, skips,
     for f in range(nx + 1):
         cur = f % 2
         _face_states(W, f + NG, WL, WR, S, cur, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
-        fixed = False
-        s_fixed = 0.0
-        if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
-            fixed = True
-            s_fixed = prm.v_left if prm.bc_left == BC_PISTON else 0.0
-        elif f == nx and prm.bc_right != BC_TRANSMISSIVE:
-            fixed = True
-            s_fixed = prm.v_right if prm.bc_right == BC_PISTON else 0.0
+        fixed, s_fixed = face_boundary(f, nx, prm)
         if hugoniot:
             _face_fluxes(WL, WR, F, HW, f, g1, pi1, g2, pi2, True, fixed, s_fixed)
         else:
@@ -554,14 +558,7 @@ def state_divergence(W, div, F, S, WL, WR, HW, prm):
     for f in range(j_lo, j_hi + 2):
         cur = f % 2
         _face_states(W, f + NG, WL, WR, S, cur, HW, g1, pi1, g2, pi2, prm.order, prm.limiter)
-        fixed = False
-        s_fixed = 0.0
-        if f == 0 and prm.bc_left != BC_TRANSMISSIVE:
-            fixed = True
-            s_fixed = prm.v_left if prm.bc_left == BC_PISTON else 0.0
-        elif f == nx and prm.bc_right != BC_TRANSMISSIVE:
-            fixed = True
-            s_fixed = prm.v_right if prm.bc_right == BC_PISTON else 0.0
+        fixed, s_fixed = face_boundary(f, nx, prm)
         for r in range(nl):
             uL, uR = WL[W_U][r], WR[W_U][r]
             lf, sm, iv = hllc_contact(rl[r], uL, WL[W_P][r], rr[r], uR, WR[W_P][r], sl[r], sr[r], fixed, s_fixed)
