@@ -11,8 +11,8 @@ import os
 import re
 import sys
 
-from pipeline.workflow import (DEFAULT_SENSITIVITY, DEFAULT_STUDY, FIGURES, SWEEP_FIGURES, plan, sensitivity_plan,
-                               sensitivity_requested)
+from pipeline.workflow import (DEFAULT_CONVERGENCE, DEFAULT_SENSITIVITY, DEFAULT_STUDY, FIGURES, SWEEP_FIGURES,
+                               convergence_stage, plan, sensitivity_plan, sensitivity_requested)
 
 # `snakemake --cores 2 sensitivity` without a study file runs configs/sensitivity.yaml (pipeline/workflow.py)
 SENS_REQUESTED = sensitivity_requested(sys.argv)
@@ -171,7 +171,7 @@ if P.sweep is not None:
 # A level's Markov chains start from the previous level's samples, so the levels of one sigma run in
 # sequence: one job per (sigma, level), each reading the previous level's file; the sigma values run in
 # parallel. The grid is static (max_levels jobs per sigma); a level after the stopping rule fired copies
-# its predecessor without solver runs. See pipeline/rare_study.py.
+# its predecessor without solver runs. See pipeline/rare/study.py.
 # Rare-event studies run on a study without a sweep (its one point is results/<study>).
 RARE = P.points[0] if P.sweep is None else None
 RARE_LEVELS = RARE.cfg.rare_event.max_levels if RARE is not None and RARE.cfg.rare_event is not None else 0
@@ -239,14 +239,16 @@ rule rare_figure:
         "hotspots rare-figure {input.config} --product {input.product} -o {output} --mc {params.mc} 2> {log}"
 
 
-# Mesh-convergence study (issue 11, docs/finite_rate.md): `snakemake --cores 2 convergence`.  Its own study
+# Mesh-convergence study (docs/finite_rate.md): `snakemake --cores 2 convergence`.  Its own study
 # file, independent of the study selected above; outputs under results/convergence/.
-CONVERGENCE = "configs/convergence.yaml"
+CONVERGENCE = str(DEFAULT_CONVERGENCE)
 
 
 rule convergence:
     input:
-        CONVERGENCE,
+        # its stage file, written when the DAG needs it: the study file's text, headed by the hash of the
+        # resolved study and of the code of `hotspots convergence` (an edit under solver/ reruns it)
+        lambda w: convergence_stage(CONVERGENCE, "results/convergence/stages/convergence.yaml"),
     output:
         nc="results/convergence/products/convergence.nc",
         fig=report("results/convergence/figures/convergence.png", category="Convergence"),
@@ -265,7 +267,7 @@ rule convergence:
 
 # Global sensitivity analysis (docs/sensitivity.md): `snakemake --cores 2 sensitivity`.  The sensitivity block of
 # the selected study (configs/sensitivity.yaml when no study file is given, see above); chunk jobs of whole base
-# samples, then the indices and their bar chart.  See pipeline/sensitivity.py.
+# samples, then the indices and their bar chart.  See pipeline/sensitivity/analysis.py.
 SENS = sensitivity_plan(P, requested=SENS_REQUESTED)
 SOUT = SENS.dir
 
@@ -278,12 +280,12 @@ rule sensitivity:
 
 rule sensitivity_warmup:
     input:
-        SENS.stage,
+        f"{SOUT}/stages/sensitivity.yaml",
     output:
         f"{SOUT}/.numba_warm_sensitivity",
     log:
         f"{SOUT}/logs/sensitivity_warmup.log",
-# Multilevel Monte Carlo over grids (pipeline/mlmc.py, mlmc_runs.py): `snakemake --cores 2 mlmc`.  The selected
+# Multilevel Monte Carlo over grids (pipeline/mlmc/estimators.py, mlmc_runs.py): `snakemake --cores 2 mlmc`.  The selected
 # study if it has an `mlmc` block, else configs/mlmc.yaml; outputs under results/<that study>/.  Per sigma, a
 # static chain of mlmc.max_rounds checkpoints: round k reads the samples round k-1 asked for and asks for the
 # next ones (the passes of Giles' adaptive algorithm); a round after the algorithm finished repeats its
@@ -307,7 +309,7 @@ rule mlmc:
 
 rule mlmc_warmup:
     input:
-        M.stage,
+        f"{MO}/stages/mlmc.yaml",
     output:
         f"{MO}/.numba_warm_mlmc",
     log:
@@ -321,7 +323,7 @@ rule mlmc_warmup:
 
 rule sensitivity_chunk:
     input:
-        config=SENS.stage,
+        config=f"{SOUT}/stages/sensitivity.yaml",
         warm=SENS.warm(),
     output:
         f"{SOUT}/sensitivity/chunk_{{k}}.nc",
@@ -340,7 +342,7 @@ rule sensitivity_chunk:
 
 rule sensitivity_product:
     input:
-        config=SENS.stage,
+        config=f"{SOUT}/stages/sensitivity.yaml",
         chunks=SENS.chunk_files(),
     output:
         nc=SENS.product,
@@ -353,7 +355,7 @@ rule sensitivity_product:
         "hotspots sensitivity-product {input.config} -o {output.nc} --figure {output.fig} {input.chunks} 2> {log}"
 rule mlmc_level:
     input:
-        config=M.stage,
+        config=f"{MO}/stages/mlmc.yaml",
         warm=f"{MO}/.numba_warm_mlmc",
     output:
         f"{MO}/mlmc/sigma_{{s}}/level_{{l}}/samples_{{a}}_{{b}}.nc",
@@ -381,7 +383,7 @@ rule mlmc_level:
 
 checkpoint mlmc_round:
     input:
-        config=M.stage,
+        config=f"{MO}/stages/mlmc.yaml",
         previous=lambda w: [] if int(w.k) == 0 else [f"{MO}/mlmc/sigma_{w.s}/round_{int(w.k) - 1}.yaml"],
         levels=lambda w: [] if int(w.k) == 0 else _round_files(w.s, int(w.k) - 1),
     output:
@@ -403,7 +405,7 @@ checkpoint mlmc_round:
 
 rule mlmc_product:
     input:
-        config=M.stage,
+        config=f"{MO}/stages/mlmc.yaml",
         levels=lambda w: [f for s in M.sigmas for f in _round_files(s, M.rounds - 1)],
     output:
         nc=f"{MO}/products/mlmc.nc",

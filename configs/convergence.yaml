@@ -7,7 +7,7 @@
 # - as Monte Carlo ensembles at the `mc_cells` grids, F0 and F2 at the configured rate, `mc_realizations`
 #   per sigma of `mc_sigma`: the same realizations on every grid, physical beds (white noise on 100 um
 #   grains, porosity.field.grain_size; each cell the exact average of the grains over it), so the
-#   per-realization bed and front peaks are compared pathwise between the grids (pipeline/convergence.py).
+#   per-realization bed and front peaks are compared pathwise between the grids (pipeline/studies/convergence.py).
 # Output: results/convergence/products/convergence.nc (dims cells, flow, rate_factor; mc_cells, sigma,
 # T_ig; quantity, mc_pair) and results/convergence/figures/convergence.png, pathwise.png.
 study: convergence

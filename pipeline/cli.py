@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from . import timing
+from .run import timing
 from .errors import EXIT_INPUT, EXIT_NUMERICAL, BadInput, NumericalFailure
 
 
@@ -80,7 +80,7 @@ def _parser():
     p.add_argument("--realization", type=int, help="run this Monte Carlo realization instead of the mean bed")
     p.add_argument("--sigma-index", type=int, default=0)
     p.add_argument("--normals", help="run the field of these standard normals (a .npy file or text, one per cell; "
-                   "pipeline.fields.porosity_from_normals) instead of the mean bed")
+                   "pipeline.run.fields.porosity_from_normals) instead of the mean bed")
     _threads(p)
 
     p = _verb(sub, "run-chunk", _run_chunk, "one chunk of realizations written as (realization, x, t) NetCDF")
@@ -89,7 +89,7 @@ def _parser():
     _output(p)
     _threads(p)
     p.add_argument("--timing", action="store_true", help="report where the job's wall and CPU time go: a table "
-                   "on stderr and one JSON object on stdout (pipeline/timing.py)")
+                   "on stderr and one JSON object on stdout (pipeline/run/timing.py)")
 
     p = _verb(sub, "reduce", _reduce, "per-sigma products from the chunk files of one sigma")
     _sigma_index(p)
@@ -195,7 +195,7 @@ def _parser():
     p.add_argument("--no-chunk-job", dest="chunk_job", action="store_false",
                    help="skip the timed `run-chunk --timing` of the paper study (about 30 s)")
     p.add_argument("--save", action="store_true", help="store this machine's figures for the cost model "
-                   "(pipeline/machine.py; read by check-config and the workflow)")
+                   "(pipeline/perf/machine.py; read by check-config and the workflow)")
     return ap
 
 
@@ -219,7 +219,7 @@ def _check_inputs(paths):
 def _write(ds, path, dtype):
     """write_netcdf (``ds`` an xarray Dataset) or write_variables (``ds`` a (data, coords, attrs) tuple) with
     OS errors (permissions, full disk) reported as bad input; nothing is left behind."""
-    from .netcdf import write_netcdf, write_variables
+    from .run.netcdf import write_netcdf, write_variables
 
     try:
         if isinstance(ds, tuple):
@@ -277,8 +277,8 @@ def _one_point(args, cfg):
 
 
 def _not_too_big(cfg):
-    """The memory refusal (pipeline/cost.py), before anything is allocated."""
-    from .cost import estimate_study
+    """The memory refusal (pipeline/perf/cost.py), before anything is allocated."""
+    from .perf.cost import estimate_study
 
     refusal = estimate_study(cfg).too_big()
     if refusal:
@@ -287,7 +287,7 @@ def _not_too_big(cfg):
 
 def _solver_options(cfg):
     """Unsupported options are reported before any work starts."""
-    from .parameters import solver_params
+    from .run.parameters import solver_params
 
     solver_params(cfg)
 
@@ -311,7 +311,7 @@ def _monte_carlo_products(cfg):
 
 
 def _rare_verb(args, cfg):
-    """The checks of the subset-simulation verbs (physics.md 6.5; pipeline/rare_study.py)."""
+    """The checks of the subset-simulation verbs (physics.md 6.5; pipeline/rare/study.py)."""
     if cfg.porosity is None or cfg.rare_event is None:
         raise BadInput("porosity, rare_event: the rare-event verbs need both blocks (got null)")
     if getattr(args, "sigma_index", None) is not None:
@@ -325,7 +325,7 @@ def _rare_verb(args, cfg):
 
 
 def _bench(args):
-    from .bench import run_bench
+    from .perf.bench import run_bench
 
     try:
         run_bench(args.cells, args.realizations, args.steps, args.threads, whole_run=args.whole_run,
@@ -336,8 +336,8 @@ def _bench(args):
 
 
 def _convergence(args):
-    from .convergence import load_study, run_study
-    from .netcdf import write_netcdf
+    from .studies.convergence import load_study, run_study
+    from .run.netcdf import write_netcdf
 
     _check_inputs([args.config])
     cfg, study = load_study(args.config, args.overrides)
@@ -354,7 +354,7 @@ def _convergence(args):
         print(f"numerical failure: {e}", file=sys.stderr)
         return EXIT_NUMERICAL
     write_netcdf(ds, args.output)
-    from .convergence import convergence_figure, pathwise_figure
+    from .studies.convergence import convergence_figure, pathwise_figure
 
     if args.figure:
         (convergence_figure if study["deterministic"] else pathwise_figure)(ds, args.figure)
@@ -365,7 +365,7 @@ def _convergence(args):
 
 
 def _check_config(args, cfg):
-    from .cost import estimate_study
+    from .perf.cost import estimate_study
 
     est = estimate_study(cfg)
     refusal = est.too_big()
@@ -375,7 +375,7 @@ def _check_config(args, cfg):
     for line in est.lines():
         _progress(line)
     if cfg.sensitivity is not None:
-        from .sensitivity import estimate_cost, n_chunks
+        from .sensitivity.analysis import estimate_cost, n_chunks
 
         runs, batches, cpu = estimate_cost(cfg)
         _progress(f"sensitivity: {runs} runs in {n_chunks(cfg)} chunk jobs, {batches} solver batches, about "
@@ -384,7 +384,7 @@ def _check_config(args, cfg):
 
 
 def _warmup(args, cfg):
-    from .bench import warm_up
+    from .perf.bench import warm_up
 
     _one_point(args, cfg)
     _solver_options(cfg)
@@ -396,7 +396,7 @@ def _warmup(args, cfg):
 
 
 def _simulate(args, cfg):
-    from .simulate import deterministic_dataset, sample_fields
+    from .run.simulate import deterministic_dataset, sample_fields
 
     _before_a_run(args, cfg)
     alpha = None
@@ -430,7 +430,7 @@ def _field_of_normals(cfg, path, sigma_index):
     """alpha_s of the standard normals in ``path`` (.npy, or text), mapped by porosity_from_normals."""
     import numpy as np
 
-    from .fields import field_normals, porosity_from_normals
+    from .run.fields import field_normals, porosity_from_normals
 
     if cfg.porosity is None:
         raise BadInput("--normals needs a porosity block in the config")
@@ -460,8 +460,9 @@ def _run_chunk(args, cfg):
         with timing.phase("imports"):
             import netCDF4  # noqa: F401  (imported by the write)
 
-            from . import bench, simulate  # noqa: F401
-    from .simulate import check_chunk_arguments, chunk_variables
+            from .perf import bench
+            from .run import simulate  # noqa: F401
+    from .run.simulate import check_chunk_arguments, chunk_variables
 
     with timing.phase("checks"):
         _before_a_run(args, cfg)
@@ -470,7 +471,7 @@ def _run_chunk(args, cfg):
         except ValueError as e:
             raise BadInput(str(e)) from None
     if args.timing:
-        from .bench import load_kernels
+        from .perf.bench import load_kernels
 
         load_kernels(cfg, args.threads)
     _progress(f"chunk sigma[{args.sigma_index}], chunk {args.chunk}: advancing "
@@ -487,14 +488,14 @@ def _run_chunk(args, cfg):
               f"{status.size} realizations, {int((status != 0).sum())} failed, {attrs['wall_time_s']:.1f} s "
               f"-> {args.output}")
     if args.timing:
-        from .bench import report_chunk_job
+        from .perf.bench import report_chunk_job
 
         report_chunk_job(cfg, args, (data, coords, attrs), _progress)
     return 0
 
 
 def _reduce(args, cfg):
-    from .reduce import reduce_sigma
+    from .products.reduce import reduce_sigma
 
     _one_point(args, cfg)
     _monte_carlo_products(cfg)
@@ -509,10 +510,10 @@ def _summarize(args, cfg):
     _check_inputs(args.products)
     _check_output(args.output)
     if cfg.sweep is not None:
-        from .sweep import summarize_sweep
+        from .studies.sweep import summarize_sweep
 
         return summarize_sweep(cfg, args.products, args.output)
-    from .summary import summarize
+    from .products.summary import summarize
 
     return summarize(cfg, args.products, args.output)
 
@@ -520,10 +521,10 @@ def _summarize(args, cfg):
 def _figures(args, cfg):
     _check_inputs(list(args.products) + [args.summary])
     if cfg.sweep is not None:
-        from .sweep import sweep_figures
+        from .studies.sweep import sweep_figures
 
         return sweep_figures(cfg, args.summary, args.out_dir)
-    from .figures import make_figures
+    from .figures.paper import make_figures
 
     return make_figures(cfg, args.summary, args.products, args.out_dir)
 
@@ -538,7 +539,7 @@ def _sensitivity_verb(args, cfg):
 
 
 def _sensitivity_chunk(args, cfg):
-    from . import sensitivity
+    from .sensitivity import analysis as sensitivity
 
     _sensitivity_verb(args, cfg)
     try:
@@ -557,7 +558,7 @@ def _sensitivity_chunk(args, cfg):
 
 
 def _sensitivity_product(args, cfg):
-    from . import sensitivity
+    from .sensitivity import analysis as sensitivity
 
     _sensitivity_verb(args, cfg)
     _check_inputs(args.chunks)
@@ -579,7 +580,7 @@ def _sensitivity_product(args, cfg):
 
 
 def _serve(args, cfg):
-    from .serve import serve, server_spec
+    from .sensitivity.serve import serve, server_spec
 
     _one_point(args, cfg)
     _solver_options(cfg)
@@ -597,7 +598,7 @@ def _serve(args, cfg):
 
 
 def _mlmc_verb(args, cfg):
-    """The checks of the multilevel verbs (pipeline/mlmc_runs.py)."""
+    """The checks of the multilevel verbs (pipeline/mlmc/runs.py)."""
     if cfg.porosity is None or cfg.mlmc is None:
         raise BadInput("porosity, mlmc: the multilevel verbs need both blocks (got null)")
     _one_point(args, cfg)
@@ -607,7 +608,7 @@ def _mlmc_verb(args, cfg):
 
 
 def _mlmc_level(args, cfg):
-    from . import mlmc_runs
+    from .mlmc import runs as mlmc_runs
 
     _mlmc_verb(args, cfg)
     _solver_options(cfg)
@@ -629,7 +630,7 @@ def _mlmc_level(args, cfg):
 def _mlmc_plan(args, cfg):
     import yaml
 
-    from . import mlmc_runs
+    from .mlmc import runs as mlmc_runs
 
     _mlmc_verb(args, cfg)
     if not 0 <= args.round < cfg.mlmc.max_rounds:
@@ -656,7 +657,7 @@ def _mlmc_plan(args, cfg):
 
 
 def _mlmc(args, cfg):
-    from . import mlmc_runs
+    from .mlmc import runs as mlmc_runs
 
     _mlmc_verb(args, cfg)
     _check_inputs(list(args.levels) + list(args.plain))
@@ -672,7 +673,7 @@ def _mlmc(args, cfg):
             _progress(f"mlmc sigma = {sig:g}: not converged on these samples"
                       + ("" if ds.bias_ok.values[s] else " (bias test failed at the finest level allowed)"))
     if args.figure:
-        from .mlmc_figures import plot_mlmc
+        from .figures.mlmc import plot_mlmc
 
         plot_mlmc(args.output, args.figure)
     _progress(f"mlmc product over {ds.sizes['sigma']} sigma values -> {args.output}")
@@ -682,7 +683,7 @@ def _mlmc(args, cfg):
 def _rare_level(args, cfg):
     import xarray as xr
 
-    from . import rare_study
+    from .rare import study as rare_study
 
     _rare_verb(args, cfg)
     _solver_options(cfg)
@@ -705,7 +706,7 @@ def _rare_level(args, cfg):
 
 
 def _rare_product(args, cfg):
-    from . import rare_study
+    from .rare import study as rare_study
 
     _rare_verb(args, cfg)
     _check_inputs(args.levels)
@@ -719,7 +720,7 @@ def _rare_product(args, cfg):
 
 
 def _rare_mc(args, cfg):
-    from . import rare_study
+    from .rare import study as rare_study
 
     _rare_verb(args, cfg)
     if args.start < 0:
@@ -731,7 +732,7 @@ def _rare_mc(args, cfg):
 
 
 def _rare_figure(args, cfg):
-    from .rare_figures import plot_rare_events
+    from .figures.rare import plot_rare_events
 
     _rare_verb(args, cfg)
     _check_inputs([args.product] + list(args.mc))

@@ -125,14 +125,14 @@ INITIAL_TYPES = ("uniform", "riemann")
 BOUNDARY_TYPES = ("piston", "wall", "transmissive")
 PREFACTORS = ("gas_mass_fraction", "solid_mass_fraction")
 FIELD_TYPES = ("white_noise", "exponential", "gaussian")
-#: Limits of a physical bed (porosity.field.grain_size, pipeline/fields.py): at most this many grains in the
+#: Limits of a physical bed (porosity.field.grain_size, pipeline/run/fields.py): at most this many grains in the
 #: bed, and for the Gaussian covariance a grain no shorter than correlation_length / this ratio (its
 #: circulant embedding holds >= 8 correlation lengths of grains).
 MAX_GRAINS = 1 << 20
 GAUSSIAN_MAX_LENGTH_RATIO = 1000.0
 OUTPUT_FIELDS = ("alpha_s", "rho", "u", "p", "T_s", "T_ps", "rate", "E_hs", "inflow_fraction", "T_c", "p_s", "p_g",
                  "rho_s", "rho_g", "total_energy", "solid_internal_energy", "gas_internal_energy", "hotspot_energy")
-#: the fields the energy audit integrates (docs/energy.md, pipeline/audit.py), saved when output.energy_audit is on
+#: the fields the energy audit integrates (docs/energy.md, pipeline/run/audit.py), saved when output.energy_audit is on
 AUDIT_FIELDS = ("alpha_s", "rho", "u", "p_s", "p_g", "rho_s", "rho_g", "total_energy", "solid_internal_energy",
                 "gas_internal_energy", "hotspot_energy")
 #: hot-spot heat sources (physics.md 5.5; docs/energy.md)
@@ -145,10 +145,10 @@ SENSITIVITY_METHODS = ("sobol", "morris")
 #: (docs/sensitivity.md), run through the same sampling, chunk and index code as the solver
 SENSITIVITY_MODELS = ("solver", "ishigami", "linear")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "truncated_normal")
-#: the per-realization scalars a sensitivity study can ask of the solver (pipeline/sensitivity.py)
+#: the per-realization scalars a sensitivity study can ask of the solver (pipeline/sensitivity/analysis.py)
 SOLVER_QUANTITIES = ("peak_T_ps", "front_peak", "residence_time", "rate_integral", "log_rate_integral")
 ANALYTIC_QUANTITIES = ("y",)
-#: Per-realization quantities of the multilevel Monte Carlo study (pipeline/mlmc_runs.py): expectations, and
+#: Per-realization quantities of the multilevel Monte Carlo study (pipeline/mlmc/runs.py): expectations, and
 #: the quantities whose exceedance P[g > T] it estimates.
 MLMC_QUANTITIES = ("peak_T_ps", "front_probe", "mean_rate_spacetime", "mean_time_above")
 MLMC_EXCEEDANCE = ("peak_T_ps", "front_probe")
@@ -752,7 +752,7 @@ class Sweep:
 
 @dataclass(frozen=True)
 class RareEvent:
-    """Subset simulation (physics.md 6.5, pipeline/rare.py): ``method`` (subset), the performance function
+    """Subset simulation (physics.md 6.5, pipeline/rare/subset.py): ``method`` (subset), the performance function
     (``T_ps_max`` or ``front_probe``), level probability ``p0`` in (0, 0.5] with p0 n_per_level an integer
     dividing ``n_per_level``, ``max_levels`` >= 1, ``seed`` (None = monte_carlo.seed) and the targets:
     thresholds ``T_ig`` (K, increasing) and ``p_min`` in (0, 1), the probability down to which the curve
@@ -790,7 +790,7 @@ class SensitivityInput(_Block):
 
 @dataclass(frozen=True)
 class Sensitivity:
-    """Global sensitivity analysis (docs/sensitivity.md, pipeline/sensitivity.py).
+    """Global sensitivity analysis (docs/sensitivity.md, pipeline/sensitivity/analysis.py).
 
     ``method``: sobol (Saltelli design on a scrambled Sobol' sequence, first-order and total indices; ``N`` base
     samples, a power of 2 >= 4) | morris (screening; ``N`` trajectories on ``levels`` grid levels); ``model``:
@@ -832,7 +832,7 @@ class Sensitivity:
 
 @dataclass(frozen=True)
 class Mlmc:
-    """Multilevel Monte Carlo over grids (pipeline/mlmc.py, mlmc_runs.py): level grids ``cells`` (>= 3,
+    """Multilevel Monte Carlo over grids (pipeline/mlmc/estimators.py, mlmc_runs.py): level grids ``cells`` (>= 3,
     each twice the previous; level l runs cells[l]), ``start_levels`` (levels that start with the
     ``initial_samples``, 3..len(cells)), target RMSE per expectation ``quantities`` (name -> RMSE in the
     quantity's units) and per exceedance ``exceedance`` (name -> RMSE of P[g > T], in (0, 1)) at the

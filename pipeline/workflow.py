@@ -6,34 +6,13 @@ restored here.  ``--config set='["grid.cells=400"]'`` applies dotted overrides l
 defaults (``--config time='{t_end: 2e-5}'`` keeps the study's ``time.output_interval``).
 
 **Reruns follow what changed.**  Every rule reads a *stage file* ``<dir>/stages/<stage>.yaml``: the
-resolved config, headed by a hash of (the part of the config the stage uses, the source files of the code
-that computes it).  A stage file is rewritten only when that hash changes, so Snakemake's modification
-time rule reruns exactly the stages whose inputs changed:
-
-=========  ==========================================================  =======================================
-stage      config it uses                                              code it hashes
-=========  ==========================================================  =======================================
-chunk      everything but ``analysis.probe`` and                       ``solver/*.py``, ``pipeline/config.py``,
-           ``monte_carlo.max_failed_fraction``                         ``simulate.py``, ``fields.py``
-reduce     everything                                                  ``pipeline/config.py``, ``reduce.py``,
-                                                                       ``ensemble.py``, ``front.py``,
-                                                                       ``products.py``, ``stats.py``
-summarize  everything                                                  ``pipeline/config.py``, ``summary.py``,
-                                                                       ``reduce.py``, ``sweep.py``
-figures    everything                                                  ``pipeline/config.py``, ``figures.py``,
-                                                                       ``stats.py``, ``sweep.py``
-=========  ==========================================================  =======================================
-
-(the warm-up rule uses the chunk stage; ``rare`` hashes the chunk stage's files, ``front.py``,
-``products.py``, ``stats.py`` and ``pipeline/rare*.py``; ``sensitivity`` those and ``cost.py``,
-``sensitivity.py``, and ignores ``rare_event`` and the Monte Carlo sizes, as every other stage ignores the
-``sensitivity`` block).
-
-**Sensitivity** (``snakemake --cores 2 sensitivity``, docs/sensitivity.md): the ``sensitivity`` block of the
-selected study; when the sensitivity target is asked for without a study file, the default study is
-``configs/sensitivity.yaml`` instead of ``configs/paper.yaml`` (``--config`` keys merged on top as usual).
-Chunk jobs ``<dir>/sensitivity/chunk_<k>.nc``, then ``<dir>/products/sensitivity.nc`` and
-``<dir>/figures/sensitivity.png`` (:func:`sensitivity_plan`).
+resolved config, headed by a hash of (the part of the config the stage uses, the code the stage runs).  A
+stage file is rewritten only when that hash changes, so Snakemake's modification time rule reruns exactly the
+stages whose inputs changed.  The config part is the whole config less the keys of :data:`STAGE_IGNORES`; the
+code is derived, not listed: the ``hotspots`` verbs of the rules that read the stage file and the import
+closure of their handlers (:mod:`pipeline.codehash`), so the files a stage hashes follow the package layout
+(``pipeline/run/`` and ``solver/`` for the chunks, ``pipeline/products/`` for reduce and summarize,
+``pipeline/figures/`` for the figures, ...).
 Every stage hashes ``pipeline/config.py``: its validation and defaults make the config object the stage
 reads (derived quantities such as ``dx`` and the chunk count included).  A change that leaves the resolved
 config equal (a comment, a key set to its default value) reruns nothing; a stage whose file is not rewritten keeps the config text
@@ -54,39 +33,16 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .codehash import code_hash
 from .config import ConfigError, _merge, config_from_dict, yaml_load
-from .figure_names import FIGURES, SWEEP_FIGURES  # noqa: F401  (re-exported to the Snakefile)
+from .figures.names import FIGURES, SWEEP_FIGURES  # noqa: F401  (re-exported to the Snakefile)
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_STUDY = ROOT / "configs" / "paper.yaml"
 DEFAULT_SENSITIVITY = ROOT / "configs" / "sensitivity.yaml"
+DEFAULT_CONVERGENCE = ROOT / "configs" / "convergence.yaml"
 _EXP_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
 
-#: The source files (relative to the repository) of the code each stage runs.
-STAGE_CODE = {
-    "chunk": ("solver/*.py", "pipeline/config.py", "pipeline/errors.py", "pipeline/simulate.py",
-              "pipeline/parameters.py", "pipeline/netcdf.py", "pipeline/audit.py", "pipeline/faults.py",
-              "pipeline/fields.py", "pipeline/timing.py"),
-    "reduce": ("pipeline/config.py", "pipeline/reduce.py", "pipeline/ensemble.py", "pipeline/front.py",
-               "pipeline/products.py", "pipeline/stats.py"),
-    "summarize": ("pipeline/config.py", "pipeline/summary.py", "pipeline/reduce.py", "pipeline/sweep.py",
-                  "pipeline/figure_names.py"),
-    "figures": ("pipeline/config.py", "pipeline/figures.py", "pipeline/stats.py", "pipeline/sweep.py"),
-    "rare": ("solver/*.py", "pipeline/config.py", "pipeline/errors.py", "pipeline/simulate.py", "pipeline/parameters.py",
-             "pipeline/netcdf.py", "pipeline/audit.py", "pipeline/faults.py", "pipeline/fields.py", "pipeline/timing.py",
-             "pipeline/front.py", "pipeline/products.py", "pipeline/stats.py", "pipeline/rare.py", "pipeline/rare_study.py",
-             "pipeline/rare_figures.py"),
-    "sensitivity": ("solver/*.py", "pipeline/config.py", "pipeline/errors.py", "pipeline/simulate.py",
-                    "pipeline/parameters.py", "pipeline/netcdf.py", "pipeline/faults.py", "pipeline/fields.py",
-                    "pipeline/timing.py", "pipeline/front.py", "pipeline/products.py", "pipeline/stats.py",
-                    "pipeline/rare.py", "pipeline/rare_study.py", "pipeline/cost.py", "pipeline/machine.py",
-                    "pipeline/audit.py", "pipeline/sensitivity.py"),
-    "mlmc": ("solver/*.py", "pipeline/config.py", "pipeline/errors.py", "pipeline/simulate.py", "pipeline/parameters.py",
-             "pipeline/netcdf.py", "pipeline/audit.py", "pipeline/faults.py", "pipeline/fields.py", "pipeline/timing.py",
-             "pipeline/front.py", "pipeline/products.py", "pipeline/stats.py", "pipeline/rare.py", "pipeline/rare_study.py",
-             "pipeline/mlmc.py",
-             "pipeline/mlmc_runs.py", "pipeline/mlmc_figures.py"),
-}
 #: Config keys (dotted paths) a stage does not use; a change to only these does not rewrite its file.
 STAGE_IGNORES = {
     "chunk": ("analysis.probe", "monte_carlo.max_failed_fraction", "rare_event", "sensitivity", "mlmc"),
@@ -110,15 +66,6 @@ def _restore_numbers(v):
     if isinstance(v, str) and _EXP_FLOAT.match(v.strip()):
         return float(v)
     return v
-
-
-def code_hash(stage: str, root: Path = ROOT) -> str:
-    """sha256 over (relative path, bytes) of the stage's source files, in sorted order."""
-    h = hashlib.sha256()
-    files = sorted({p for pattern in STAGE_CODE[stage] for p in root.glob(pattern) if p.is_file()})
-    for p in files:
-        h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
-    return h.hexdigest()
 
 
 def stage_digest(cfg, stage: str) -> str:
@@ -163,6 +110,20 @@ def write_stage(cfg, directory: Path, stage: str) -> str:
     return str(path)
 
 
+def convergence_stage(study_file: str, path: str) -> str:
+    """Write the stage file ``path`` (``<dir>/stages/convergence.yaml``) if its digest changed; return ``path``.  The file is the study
+    file's text under a header with the hash of (the resolved study config and ``convergence`` block, the code
+    of the ``convergence`` verb), so an edit of the study or of that code reruns the study and nothing else."""
+    from .studies.convergence import load_study
+
+    cfg, study = load_study(study_file)
+    digest = hashlib.sha256((cfg.to_yaml() + "\0" + yaml_dump_sorted(study) + "\0" + code_hash("convergence"))
+                            .encode()).hexdigest()
+    header = _HEADER.format(stage="convergence", digest=digest)
+    _write_if_changed(Path(path), header + Path(study_file).read_text(), lambda old: old.startswith(header))
+    return str(path)
+
+
 @dataclass
 class Point:
     """One study of a (possibly one-point) sweep: its directory and resolved config."""
@@ -200,7 +161,7 @@ class Plan:
         """config.yaml (the resolved config, for people) and the stage files of every point and the sweep."""
         for p in self.points:
             _write_if_changed(Path(p.dir) / "config.yaml", p.cfg.to_yaml(), lambda old, t=p.cfg.to_yaml(): old == t)
-            for stage in STAGE_CODE:
+            for stage in STAGE_IGNORES:
                 if stage != "sensitivity" or p.cfg.sensitivity is not None:
                     write_stage(p.cfg, Path(p.dir), stage)
         if self.sweep is not None:
@@ -229,12 +190,12 @@ class Plan:
         return out
 
     def chunk_mem_mb(self, pdir: str) -> int:
-        from .cost import estimate
+        from .perf.cost import estimate
 
         return int(estimate(self.by_dir[pdir].cfg).chunk_peak_bytes / 2**20) + 1
 
     def chunk_runtime_min(self, pdir: str) -> int:
-        from .cost import estimate
+        from .perf.cost import estimate
 
         e = estimate(self.by_dir[pdir].cfg)
         return max(5, int(3 * e.cpu_seconds_per_chunk / 60) + 5)  # generous: a queue limit, not a prediction
@@ -264,7 +225,7 @@ def plan(snakemake_config: dict, local: bool = True, default: Path = DEFAULT_STU
             print(f"config error: {line}", file=sys.stderr)
         sys.exit(2)
     p = Plan(cfg)
-    from .cost import estimate_study
+    from .perf.cost import estimate_study
 
     est = estimate_study(cfg)
     if local and est.too_big():
@@ -296,7 +257,7 @@ class SensitivityPlan:
     def chunk_files(self) -> list[str]:
         if self.cfg is None:
             return []
-        from .sensitivity import n_chunks
+        from .sensitivity.analysis import n_chunks
 
         return [f"{self.dir}/sensitivity/chunk_{k}.nc" for k in range(n_chunks(self.cfg))]
 
@@ -337,7 +298,7 @@ def sensitivity_plan(p: Plan, requested: bool) -> SensitivityPlan:
         return SensitivityPlan(p.out, None)
     plan_ = SensitivityPlan(p.out, p.cfg)  # its stage file is written with the study's (Plan.write_files)
     if requested:
-        from .sensitivity import estimate_cost
+        from .sensitivity.analysis import estimate_cost
 
         runs, batches, cpu = estimate_cost(plan_.cfg)
         print(f"[hotspots] sensitivity {plan_.cfg.study}: {runs} runs in {len(plan_.chunk_files())} chunk jobs, "
@@ -348,7 +309,7 @@ def sensitivity_plan(p: Plan, requested: bool) -> SensitivityPlan:
 
 
 # ----------------------------------------------------------------------------------------------------
-# Multilevel Monte Carlo (pipeline/mlmc_runs.py): `snakemake --cores 2 mlmc`
+# Multilevel Monte Carlo (pipeline/mlmc/runs.py): `snakemake --cores 2 mlmc`
 # ----------------------------------------------------------------------------------------------------
 
 #: The multilevel study when the selected study has no ``mlmc`` block.
@@ -378,14 +339,14 @@ class MlmcPlan:
         """The level files the plan at ``plan_path`` (an existing round file) asks for."""
         import yaml
 
-        from .mlmc_runs import plan_files
+        from .mlmc.runs import plan_files
 
         return plan_files(self.out, yaml.safe_load(Path(plan_path).read_text()))
 
     def level_runtime_min(self, level: int, count: int) -> int:
         """A generous queue limit for one level file (both grids), from the cost model's steps and grind time."""
-        from .cost import grind_ns, steps_per_realization
-        from .mlmc_runs import level_config
+        from .perf.cost import grind_ns, steps_per_realization
+        from .mlmc.runs import level_config
 
         g, _ = grind_ns(self.cfg.model.flow)
         cpu = 0.0

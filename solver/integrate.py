@@ -789,7 +789,7 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
 
 def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
     """Compile (or load from the Numba cache) the kernels of the time loop outside it, so that two
-    processes can share a cold compile (pipeline.bench.warm_up).
+    processes can share a cold compile (pipeline.perf.bench.warm_up).
 
     Numba compiles each kernel called by integrate_block in its own module first; building them here with
     the argument types they have inside integrate_block lets integrate_block load them from the cache.

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.config import load_config
-from pipeline.simulate import deterministic_dataset
+from pipeline.run.simulate import deterministic_dataset
 
 VERIFICATION = Path(__file__).resolve().parents[1] / "configs" / "verification"
 

@@ -45,7 +45,7 @@ def test_residence_skip_changes_nothing():
     from pathlib import Path
 
     from pipeline.config import load_config
-    from pipeline.parameters import solver_params
+    from pipeline.run.parameters import solver_params
     from solver import state as S
     from solver.eos import hugoniot_temperature
     from solver.integrate import hotspot_buffers, hotspot_step

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.bench import paper_params, paper_state, paper_thresholds, run_bench
+from pipeline.perf.bench import paper_params, paper_state, paper_thresholds, run_bench
 from pipeline.config import load_config
 from solver import state as S
 from solver.integrate import integrate
@@ -120,8 +120,8 @@ def test_bench_prints_one_json_object(capsys):
     ns_per_cell_eq_rhs, and the whole run is configs/paper.yaml (34 us, 171 frames every 0.2 us) with
     ns_per_cell_step = 1e9 wall_s / (cells * steps * realizations).  A normalisation that forgets the
     realizations or the order, a step count of another problem, or extra output on stdout fails."""
-    from pipeline.bench import C_EST, FIELDS
-    from pipeline.parameters import output_times
+    from pipeline.perf.bench import C_EST, FIELDS
+    from pipeline.run.parameters import output_times
 
     res = run_bench(cells=16, realizations=4, steps=5, threads=[1], repeats=1, chunk_realizations=3)
     out = capsys.readouterr().out
@@ -155,7 +155,7 @@ def test_bench_prints_one_json_object(capsys):
     job = printed["chunk_job"]
     assert (job["cells"], job["realizations"]) == (16, 3) and job["steps"] == pytest.approx(whole["steps"], rel=0.05)
     # what --save stores: the chunk job's own figures, F2's grind time by the whole runs' F2/F0 ratio
-    from pipeline.bench import machine_figures
+    from pipeline.perf.bench import machine_figures
 
     fig = machine_figures(printed)
     assert fig["grind_ns"]["kapila"] == job["solve_ns_per_cell_step"]
@@ -198,10 +198,10 @@ def test_warm_up_loads_every_kernel_a_run_uses_with_its_types():
     Params type) or misses a kernel fails, naming it.  (Numba's cache is keyed by signature: the same
     signatures are the same cache entries, so this needs no cold compile.)"""
     cfg_path = ROOT / "configs" / "verification" / "hmx_air_compaction.yaml"
-    warm = json.loads(_python("from pipeline.config import load_config\nfrom pipeline.bench import warm_up\n"
+    warm = json.loads(_python("from pipeline.config import load_config\nfrom pipeline.perf.bench import warm_up\n"
                               f"warm_up(load_config({str(cfg_path)!r}), jobs=2)\n" + _DUMP).splitlines()[-1])
     run = json.loads(_python(
-        "import pipeline\nfrom pipeline.config import load_config\nfrom pipeline.simulate import deterministic_dataset\n"
+        "import pipeline\nfrom pipeline.config import load_config\nfrom pipeline.run.simulate import deterministic_dataset\n"
         f"deterministic_dataset(load_config({str(cfg_path)!r}, ['time.t_end=1.0e-6', 'time.output_interval=0.5e-6', "
         "'analysis.probe.t=1.0e-6']))\n" + _DUMP).splitlines()[-1])
     assert "solver.integrate.integrate_block" in run
@@ -221,7 +221,7 @@ def test_standalone_kernels_have_the_types_of_the_time_loop():
     kernels = ", ".join(f"{m}.{k}" for m, names in STANDALONE.items() for k in names)
     out = _python(
         "import numba, numpy as np, pipeline\n"
-        "from pipeline.bench import FIELDS, paper_params, paper_state, paper_thresholds\n"
+        "from pipeline.perf.bench import FIELDS, paper_params, paper_state, paper_thresholds\n"
         "from solver import flags, integrate as I, scheme as SC\n"
         "prm = paper_params(16, 2, 1)\n"
         "I.compile_kernels(prm, 'stage'); I.compile_kernels(prm, 'others')\n"

@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 from pipeline.config import load_config
-from pipeline.reduce import reduce_sigma
-from pipeline.summary import summarize
-from pipeline.netcdf import write_netcdf, write_variables
-from pipeline.simulate import chunk_variables, deterministic_dataset
+from pipeline.products.reduce import reduce_sigma
+from pipeline.products.summary import summarize
+from pipeline.run.netcdf import write_netcdf, write_variables
+from pipeline.run.simulate import chunk_variables, deterministic_dataset
 
 QUICK = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
 

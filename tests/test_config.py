@@ -452,7 +452,7 @@ def test_grain_size_is_a_length_in_metres_bounded_by_the_bed():
 def test_pore_radius_grain_puts_one_pore_in_every_grain():
     """hotspot.pore_radius: grain sets R_g0 from the grain size: the solid per pore, alpha_s / N_g, is one
     grain's volume pi d^3 / 6; it needs a physical bed."""
-    from pipeline.parameters import pore_number_density
+    from pipeline.run.parameters import pore_number_density
 
     d = 1.0e-4
     cfg = config_from_dict({"hotspot": {"pore_radius": "grain"},
@@ -841,7 +841,7 @@ def test_sensitivity_inputs_accept_the_study_keys_and_groups():
     assert_error(errors_of({"sensitivity": {"model": "linear", "quantities": ["peak_T_ps"], "inputs": {
         "a": {"distribution": "uniform", "bounds": [0, 1]}}}}), "sensitivity.quantities", "from y")
     assert_error(errors_of({}, ["sweep.sensitivity.N=[4, 8]"]), "sweep.sensitivity.N", "cannot be swept")
-# The mlmc block (multilevel Monte Carlo, pipeline/mlmc_runs.py)
+# The mlmc block (multilevel Monte Carlo, pipeline/mlmc/runs.py)
 # --------------------------------------------------------------------------------------------------
 
 MLMC_BLOCK = {"cells": [100, 200, 400], "quantities": {"peak_T_ps": 2.0}, "exceedance": {"front_probe": 0.05}}

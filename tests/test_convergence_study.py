@@ -69,7 +69,7 @@ def test_bad_compaction_keys_exit_2(tmp_path, capsys):
 def test_pathwise_changes_and_rates_on_a_closed_form():
     """g_l = 600 + 2^-l x_r (l = 0..3): g_l - g_(l-1) = -2^-l x_r, so E|.| halves and Var quarters per pair:
     observed rates exactly 1 and 2; NaN values are left out pairwise."""
-    from pipeline.convergence import pathwise_changes
+    from pipeline.studies.convergence import pathwise_changes
 
     x = np.random.default_rng(0).standard_normal(50)
     g = np.array([600.0 + 2.0 ** -l * x for l in range(4)])
@@ -89,8 +89,8 @@ def test_pathwise_changes_and_rates_on_a_closed_form():
 def test_paired_probability_change():
     """Indicators counted by hand: P per grid, the paired change and whether the coarser P is inside the
     finer grid's Wilson interval."""
-    from pipeline.convergence import paired_probability_change
-    from pipeline.stats import wilson_interval
+    from pipeline.studies.convergence import paired_probability_change
+    from pipeline.products.stats import wilson_interval
 
     g = np.array([[590.0, 605.0, 612.0, 640.0, np.nan], [601.0, 604.0, 615.0, 641.0, 630.0]])
     out = paired_probability_change(g, [600.0, 610.0])

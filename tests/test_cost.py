@@ -1,5 +1,5 @@
 """Cost before work: estimates against measured chunk jobs, refusal of a job that cannot fit, and the CPU-time
-figures taken from this machine's stored bench (pipeline/machine.py) or the documented defaults."""
+figures taken from this machine's stored bench (pipeline/perf/machine.py) or the documented defaults."""
 import json
 import math
 import os
@@ -10,9 +10,11 @@ from pathlib import Path
 import pytest
 import xarray as xr
 
-from pipeline import cost, machine
+from pipeline.perf import cost
+
+from pipeline.perf import machine
 from pipeline.config import load_config, yaml_load
-from pipeline.cost import estimate, estimate_study
+from pipeline.perf.cost import estimate, estimate_study
 from solver import numba_setup
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,7 +102,7 @@ def test_sweep_cost_adds_up_the_points():
 def test_default_grind_time_follows_the_flow_model(monkeypatch):
     """F2 costs more per cell-step than F0 (docs/performance.md); the same study under F2 is estimated
     dearer by exactly the documented ratio, and check-config names the flow whose default it used."""
-    from pipeline.cost import DEFAULT_GRIND_NS
+    from pipeline.perf.cost import DEFAULT_GRIND_NS
 
     converged = ROOT / "configs" / "converged.yaml"
     f2 = load_config(converged)

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from pipeline.audit import isentrope_energy
+from pipeline.run.audit import isentrope_energy
 from pipeline.config import ConfigError, load_config
-from pipeline.simulate import deterministic_dataset
+from pipeline.run.simulate import deterministic_dataset
 from solver.finite_rate import log1p_minus, solid_dissipation
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"

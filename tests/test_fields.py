@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from pipeline.fields import FIELD_TYPES, realization_rng, sample_porosity
+from pipeline.run.fields import FIELD_TYPES, realization_rng, sample_porosity
 
 MEAN = 0.8
 SIGMA = 0.05
@@ -210,11 +210,11 @@ from fractions import Fraction  # noqa: E402
 from scipy.integrate import quad  # noqa: E402
 
 from pipeline.config import config_from_dict  # noqa: E402
-from pipeline.fields import (  # noqa: E402
+from pipeline.run.fields import (  # noqa: E402
     bed_rng, cell_averages, field_normals, grain_count, grains_from_normals, normals_per_bed,
     porosity_from_normals, sample_bed, sample_field, sample_grains,
 )
-from pipeline.simulate import sample_fields  # noqa: E402
+from pipeline.run.simulate import sample_fields  # noqa: E402
 
 BED = 0.016  # m, the bed of every preset
 CORRELATION = {"white_noise": None, "exponential": 3.0e-4, "gaussian": 3.0e-4}

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline import figures
+from pipeline.figures import paper as figures
 from pipeline.cli import main
 from pipeline.config import load_config
 from pipeline.workflow import FIGURES

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from flowcases import config, crossing, front_speed, run
 
-from pipeline.convergence import observed_order, richardson, run_metrics
-from pipeline.simulate import deterministic_dataset
+from pipeline.studies.convergence import observed_order, richardson, run_metrics
+from pipeline.run.simulate import deterministic_dataset
 from solver.finite_rate import relax_finite
 from solver.scheme import relax_pressure
 
@@ -231,7 +231,7 @@ def test_piston_start_up_on_a_white_noise_bed_stays_admissible():
     relaxed pressure at t = 0.11 us, 5 cells from the piston: the gas energy of the cell went negative
     (white noise per 800-cell cell, the field the preset had then)."""
     from pipeline.config import load_config
-    from pipeline.simulate import sample_fields
+    from pipeline.run.simulate import sample_fields
     from pathlib import Path
 
     cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "converged.yaml",

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from flowcases import config, crossing, front_speed, run
-from pipeline.simulate import deterministic_dataset
+from pipeline.run.simulate import deterministic_dataset
 from reference.exact_riemann import SGState, sample, star_state
 from reference.jump import Phase, piston_jump, wood_speed
 

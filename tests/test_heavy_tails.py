@@ -1,4 +1,4 @@
-"""Honest intervals for heavy-tailed ensemble means (issue 12 item 4; pipeline.stats).
+"""Honest intervals for heavy-tailed ensemble means (issue 12 item 4; pipeline.products.stats).
 
 The coverage of the 95 % percentile-bootstrap interval of the mean is measured on Pareto samples
 (P[X > x] = x^-a, x >= 1, mean a/(a - 1)), n = 600, 200 repetitions, at tail index a = 1.5 (infinite
@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from pipeline import stats
+from pipeline.products import stats
 
 N, REPS = 600, 200
 

@@ -214,7 +214,7 @@ def test_lane_kernel_matches_the_scalar_model():
     from pathlib import Path
 
     from pipeline.config import load_config
-    from pipeline.parameters import solver_params
+    from pipeline.run.parameters import solver_params
     from solver import state as S
     from solver.configuration import configuration_constants, configuration_pressure, configuration_pressure_c
     from solver.hotspot import ROUNDOFF_COMPRESSION, pore_geometry, radius_rate_factor

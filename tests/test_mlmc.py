@@ -1,4 +1,4 @@
-"""Multilevel Monte Carlo (pipeline.mlmc) on a synthetic level hierarchy with known rates and a known limit.
+"""Multilevel Monte Carlo (pipeline.mlmc.estimators) on a synthetic level hierarchy with known rates and a known limit.
 
 The hierarchy: X ~ Gamma(2, 1/2) (mean 1), and on level l
 
@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from pipeline import mlmc
+from pipeline.mlmc import estimators as mlmc
 
 A, ALPHA, S, BETA, GAMMA = 0.5, 1.0, 0.5, 2.0, 1.5
 TRUTH = 1.0  # E[X]

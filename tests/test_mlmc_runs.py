@@ -1,4 +1,4 @@
-"""Multilevel Monte Carlo on the solver (pipeline.mlmc_runs) and through Snakemake, on grids of 16 / 32 / 64 cells.
+"""Multilevel Monte Carlo on the solver (pipeline.mlmc.runs) and through Snakemake, on grids of 16 / 32 / 64 cells.
 
 Checks: the two members of a coupled pair are the cell averages of one physical bed; level files do not depend
 on how the samples are cut into files; the plain reference runs the study's own beds (against the ordinary
@@ -18,9 +18,9 @@ import pytest
 import xarray as xr
 import yaml
 
-from pipeline import mlmc_runs as mr
+from pipeline.mlmc import runs as mr
 from pipeline.config import config_from_dict
-from pipeline.netcdf import write_netcdf
+from pipeline.run.netcdf import write_netcdf
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = {
@@ -74,7 +74,7 @@ def test_level_files_do_not_depend_on_the_cut(cfg, files):
 def test_plain_reference_runs_the_study_beds_on_the_finest_grid(cfg):
     """The plain realizations' peak T_ps equals the maximum of T_ps_max of the ordinary Monte Carlo chunk of
     the same study on 64 cells (its own beds and frames)."""
-    from pipeline.simulate import chunk_dataset
+    from pipeline.run.simulate import chunk_dataset
 
     study = config_from_dict({**STUDY, "grid": {"length": 0.016, "cells": 64},
                               "monte_carlo": {"realizations": 3, "chunk_size": 3}})

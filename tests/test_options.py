@@ -11,9 +11,9 @@ import xarray as xr
 from flowcases import run
 from pipeline.cli import main
 from pipeline.config import load_config
-from pipeline.reduce import reduce_sigma
-from pipeline.netcdf import write_netcdf
-from pipeline.simulate import chunk_dataset
+from pipeline.products.reduce import reduce_sigma
+from pipeline.run.netcdf import write_netcdf
+from pipeline.run.simulate import chunk_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = ROOT / "configs" / "quick.yaml"

@@ -1,5 +1,5 @@
-"""Subset simulation (pipeline.rare) against closed-form probabilities, and the standard-normal ->
-alpha_s map (pipeline.fields.porosity_from_normals) against the rejection sampler.
+"""Subset simulation (pipeline.rare.subset) against closed-form probabilities, and the standard-normal ->
+alpha_s map (pipeline.run.fields.porosity_from_normals) against the rejection sampler.
 
 Truths are closed forms: a linear limit state g = sum(z)/sqrt(d) has P[g > beta] = Phi(-beta); a sum of
 d exponential variables E_i = -log Phi(-z_i) ~ Exp(1) is Gamma(d, 1), P[g > t] = Q(d, t) (regularised
@@ -15,8 +15,8 @@ import pytest
 from scipy import stats
 from scipy.special import gammainccinv, log_ndtr
 
-from pipeline import rare
-from pipeline.fields import porosity_from_normals, sample_porosity
+from pipeline.rare import subset as rare
+from pipeline.run.fields import porosity_from_normals, sample_porosity
 
 DIM = 200
 REPS = 50
@@ -128,7 +128,7 @@ def test_thresholds_increase_and_levels_are_conditional():
 
 
 # --------------------------------------------------------------------------------------------------
-# The map z -> alpha_s against the rejection sampler of pipeline.fields
+# The map z -> alpha_s against the rejection sampler of pipeline.run.fields
 # --------------------------------------------------------------------------------------------------
 
 CELLS = 100
@@ -206,7 +206,7 @@ def test_map_matches_the_physical_sampler(field_type, corr):
     """Physical beds (100 um grains, cells of 80 um straddling them): the map of z (normals behind the
     grains) has the law of sample_field, per-grain rejection for white noise, whole-bed rejection for the
     correlated types: marginals and lag-1 correlations of the cell averages, as above."""
-    from pipeline.fields import field_normals, sample_field
+    from pipeline.run.fields import field_normals, sample_field
 
     sigma = 0.1 if field_type == "white_noise" else 0.06
     bounds, n = (0.6, 0.95), 1500
@@ -239,9 +239,9 @@ def test_physical_map_rejects_a_per_cell_law():
 def test_solver_performance_maps_the_normals_of_a_physical_bed(tiny_cfg):
     """A physical bed's subset-simulation input has one entry per grain normal, not per cell, and maps to
     the bed the plain sampler would give for the same normals."""
-    from pipeline import rare_study
+    from pipeline.rare import study as rare_study
     from pipeline.config import config_from_dict
-    from pipeline.fields import field_normals, grains_from_normals, cell_averages
+    from pipeline.run.fields import field_normals, grains_from_normals, cell_averages
 
     d = tiny_cfg.to_dict()
     d["porosity"]["field"] = {"type": "exponential", "correlation_length": 3.0e-4, "grain_size": 1.0e-4}
@@ -287,7 +287,7 @@ def tiny_cfg():
 
 @pytest.fixture(scope="module")
 def tiny_levels(tiny_cfg):
-    from pipeline import rare_study
+    from pipeline.rare import study as rare_study
 
     files = []
     prev = None
@@ -299,8 +299,8 @@ def tiny_levels(tiny_cfg):
 
 def test_performance_is_the_accumulator_of_the_monte_carlo_chunks(tiny_cfg):
     """g_T_ps_max of a plain-MC realization is the chunk file's T_ps_max, maximised over the bed, bit for bit."""
-    from pipeline import rare_study
-    from pipeline.simulate import chunk_dataset
+    from pipeline.rare import study as rare_study
+    from pipeline.run.simulate import chunk_dataset
 
     ds = rare_study.plain_mc_dataset(tiny_cfg, 0, 3, 5)
     ch = chunk_dataset(tiny_cfg, 0, 0).isel(realization=slice(3, 8))
@@ -309,7 +309,7 @@ def test_performance_is_the_accumulator_of_the_monte_carlo_chunks(tiny_cfg):
 
 
 def test_levels_on_the_solver(tiny_cfg, tiny_levels):
-    from pipeline import rare_study
+    from pipeline.rare import study as rare_study
 
     last = tiny_levels[-1]
     L = last.sizes["level"]
@@ -329,7 +329,7 @@ def test_levels_on_the_solver(tiny_cfg, tiny_levels):
 
 
 def test_level_is_bit_identical_whatever_the_batching(tiny_cfg, tiny_levels, monkeypatch):
-    from pipeline import rare_study
+    from pipeline.rare import study as rare_study
 
     monkeypatch.setattr(rare_study, "BATCH", 5)
     again = rare_study.run_level(tiny_cfg, 0, 1, tiny_levels[0])
@@ -339,8 +339,8 @@ def test_level_is_bit_identical_whatever_the_batching(tiny_cfg, tiny_levels, mon
 
 
 def test_product(tiny_cfg, tiny_levels, tmp_path):
-    from pipeline import rare_study
-    from pipeline.netcdf import write_netcdf
+    from pipeline.rare import study as rare_study
+    from pipeline.run.netcdf import write_netcdf
 
     f = tmp_path / "level.nc"
     write_netcdf(tiny_levels[-1], f, "float64")

@@ -6,9 +6,9 @@ import pytest
 import xarray as xr
 
 from pipeline.config import load_config
-from pipeline.reduce import reduce_sigma
-from pipeline.summary import summarize
-from pipeline.netcdf import write_netcdf
+from pipeline.products.reduce import reduce_sigma
+from pipeline.products.summary import summarize
+from pipeline.run.netcdf import write_netcdf
 
 ROOT = Path(__file__).resolve().parents[1]
 R, NX, NT = 40, 20, 11
@@ -236,7 +236,7 @@ def _same_products(a, b):
 def test_streamed_products_do_not_depend_on_blocks_or_files(tmp_path, monkeypatch):
     """One file or three uneven ones given in shuffled order, blocks of 3 realizations or of all: the same
     bits in every product (two failed realizations make the blocks skip indices)."""
-    import pipeline.ensemble as ensemble
+    import pipeline.products.ensemble as ensemble
 
     cfg = _cfg(**{"monte_carlo.chunk_size": 20})
     ds = _random_frames(cfg)
@@ -257,8 +257,8 @@ def test_streamed_frame_sums_equal_the_whole_array_sums(tmp_path, monkeypatch):
     """The maps equal an independent whole-array NumPy reduction in realization order (what the reduction
     computed before it streamed), bit for bit, while blocks of 3 realizations are read; and the data are
     such that another summation order (partial sums per block) would change the bits."""
-    import pipeline.ensemble as ensemble
-    from pipeline.reduce import open_chunks, reduce_dataset
+    import pipeline.products.ensemble as ensemble
+    from pipeline.products.reduce import open_chunks, reduce_dataset
 
     cfg = _cfg(**{"monte_carlo.chunk_size": 20})
     ds = _random_frames(cfg)
@@ -293,7 +293,7 @@ def test_frame_pass_memory_does_not_grow_with_realizations(monkeypatch):
     e.g. through a view of the probe frame, would reach several)."""
     import tracemalloc
 
-    from pipeline.ensemble import dataset_blocks, frame_statistics
+    from pipeline.products.ensemble import dataset_blocks, frame_statistics
 
     n, nx, nt = 1000, 20, 50
     rng = np.random.default_rng(1)

@@ -1,4 +1,4 @@
-"""Reruns follow what changed (issue 14): Snakemake dry runs after each kind of change to a finished study.
+"""Reruns follow what changed (docs/design.md 6): Snakemake dry runs after each kind of change to a finished study.
 
 A tiny study runs once in a copy of the repository (so that code can be edited); each case then copies
 that finished state (mtimes and Snakemake's metadata kept), makes one change and asks ``snakemake -n``
@@ -29,16 +29,18 @@ STAGES = {"warmup", "chunk", "reduce", "summarize", "figures"}
 
 
 def _copy_repo(dst):
-    for name in ("Snakefile", "pipeline", "solver", "configs"):
+    for name in ("Snakefile", "rules", "pipeline", "solver", "configs"):
         src = ROOT / name
+        if not src.exists():
+            continue
         if src.is_dir():
             shutil.copytree(src, dst / name, ignore=shutil.ignore_patterns("__pycache__"))
         else:
             shutil.copy2(src, dst / name)
 
 
-def _snakemake(repo, work, *extra):
-    env = dict(os.environ)
+def _snakemake(repo, work, *extra, extra_env=()):
+    env = dict(os.environ, **extra_env)
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
     if repo != ROOT:
         env["PYTHONPATH"] = str(repo)  # the Snakefile imports this copy of the code
@@ -55,7 +57,8 @@ def finished(tmp_path_factory):
     work = tmp_path_factory.mktemp("reruns") / "work"
     work.mkdir()
     (work / "tiny.yaml").write_text(TINY)
-    r = _snakemake(ROOT, work)
+    # every job's stderr (its log) lists the modules it imported: test_a_stage_hashes_every_module_its_jobs_import
+    r = _snakemake(ROOT, work, extra_env={"PYTHONPROFILEIMPORTTIME": "1"})
     assert r.returncode == 0, r.stderr[-3000:]
     return work
 
@@ -123,7 +126,7 @@ def test_touch_without_edit_reruns_nothing(finished, tmp_path):
 
 def test_figures_edit_reruns_only_figures(finished, tmp_path):
     repo, work = _case(finished, tmp_path)
-    with open(repo / "pipeline" / "figures.py", "a") as fh:
+    with open(repo / "pipeline" / "figures" / "paper.py", "a") as fh:
         fh.write("# an edit\n")
     assert _would_run(repo, work) == {"figures"}
 
@@ -137,56 +140,55 @@ def test_config_code_edit_reruns_every_stage(finished, tmp_path):
 
 
 def test_config_code_edit_changes_every_stage_hash(tmp_path):
-    """The same without Snakemake: the code hash of every stage covers pipeline/config.py, and an edit of
-    pipeline/figures.py changes the figures' hash only."""
-    from pipeline.workflow import STAGE_CODE, code_hash
+    """The same without Snakemake: the code hash of every stage covers pipeline/config.py, an edit of
+    pipeline/figures/paper.py changes the figures' hash only, and an edit of one verb's handler in
+    pipeline/cli.py changes the hash of the stage that runs that verb only."""
+    from pipeline.codehash import code_hash, stage_verbs
 
     _copy_repo(tmp_path)
-    before = {s: code_hash(s, tmp_path) for s in STAGE_CODE}
-    assert before == {s: code_hash(s, ROOT) for s in STAGE_CODE}  # content and relative paths only
-    with open(tmp_path / "pipeline" / "figures.py", "a") as fh:
+    stages = stage_verbs(ROOT)
+    assert {"chunk", "reduce", "summarize", "figures", "rare", "sensitivity", "mlmc", "convergence"} <= set(stages)
+    before = {s: code_hash(s, tmp_path) for s in stages}
+    assert before == {s: code_hash(s, ROOT) for s in stages}  # content and relative paths only
+    with open(tmp_path / "pipeline" / "figures" / "paper.py", "a") as fh:
         fh.write("# an edit\n")
-    assert {s for s in STAGE_CODE if code_hash(s, tmp_path) != before[s]} == {"figures"}
+    assert {s for s in stages if code_hash(s, tmp_path) != before[s]} == {"figures"}
+    after_figures = {s: code_hash(s, tmp_path) for s in stages}
+    cli = tmp_path / "pipeline" / "cli.py"
+    text = cli.read_text()
+    assert text.count("def _reduce(args, cfg):\n") == 1
+    cli.write_text(text.replace("def _reduce(args, cfg):\n", "def _reduce(args, cfg):\n    pass  # an edit\n"))
+    assert {s for s in stages if code_hash(s, tmp_path) != after_figures[s]} == {"reduce"}
     with open(tmp_path / "pipeline" / "config.py", "a") as fh:
         fh.write("# an edit\n")
-    assert all(code_hash(s, tmp_path) != before[s] for s in STAGE_CODE)
+    assert all(code_hash(s, tmp_path) != after_figures[s] for s in stages)
 
 
-def _local_imports(path: Path) -> set:
-    """Repository files (pipeline/*.py, solver/*.py) that the module at ``path`` imports directly."""
-    import ast
-
-    out = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and node.level == 1:
-            names = [node.module] if node.module else [a.name for a in node.names]
-            out |= {f"pipeline/{n.split('.')[0]}.py" for n in names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            out.add(node.module.replace(".", "/") + ".py")
-        elif isinstance(node, ast.Import):
-            out |= {a.name.replace(".", "/") + ".py" for a in node.names}
-    return {p for p in out if p.split("/")[0] in ("pipeline", "solver") and (ROOT / p).is_file()}
+_IMPORTED = re.compile(r"^import time:\s+\d+\s+\|\s+\d+\s+\|\s+(\S+)\s*$", re.M)
+#: the tiny study's log files, by the stage whose file their rule reads
+STAGE_LOGS = {"chunk": ("warmup.log", "chunk_s0_c0.log"), "reduce": ("reduce_s0.log",),
+              "summarize": ("summarize.log",), "figures": ("figures.log",)}
 
 
-#: stages whose outputs a stage reads: a change they hash reruns it through Snakemake's file times
-UPSTREAM = {"chunk": (), "reduce": ("chunk",), "summarize": ("reduce", "chunk"),
-            "figures": ("summarize", "reduce", "chunk"), "rare": (), "sensitivity": (), "mlmc": ()}
+@pytest.mark.parametrize("stage", list(STAGE_LOGS))
+def test_a_stage_hashes_every_module_its_jobs_import(finished, stage):
+    """What a job really imported (Python's -X importtime list, in the job's log) is within the files the
+    stage hashes: a module reached through an import the static closure misses (a new verb helper, a dynamic
+    import, a file moved to another package) fails here."""
+    from pipeline.codehash import code_files
 
-
-@pytest.mark.parametrize("stage", list(UPSTREAM))
-def test_every_module_a_stage_runs_is_in_its_code_hash(stage):
-    """A module imported by a module a stage hashes is hashed by that stage or by one upstream of it, so
-    splitting a file (pipeline/reduce.py into front.py, products.py, ...) cannot drop code from the hash."""
-    from pipeline.workflow import STAGE_CODE
-
-    def hashed(s):
-        return {p.relative_to(ROOT).as_posix() for pattern in STAGE_CODE[s] for p in ROOT.glob(pattern)}
-
-    mine = hashed(stage)
-    covered = mine.union(*(hashed(s) for s in UPSTREAM[stage]))
-    assert "pipeline/config.py" in mine
-    missing = {(m, i) for m in mine for i in _local_imports(ROOT / m) - covered}
-    assert not missing, f"stage {stage}: imported but not hashed: {sorted(missing)}"
+    hashed = set(code_files(stage))
+    for log in STAGE_LOGS[stage]:
+        text = (finished / "logs" / log).read_text()
+        names = {m.strip() for m in _IMPORTED.findall(text)}
+        ours = {n for n in names if n.split(".")[0] in ("pipeline", "solver")}
+        assert "pipeline.config" in ours and len(ours) > 5, log  # the log did list the imports
+        files = set()
+        for n in ours:
+            base = ROOT.joinpath(*n.split("."))
+            files.add((base.with_suffix(".py") if base.with_suffix(".py").is_file() else base / "__init__.py")
+                      .relative_to(ROOT).as_posix())
+        assert files <= hashed, f"stage {stage} ({log}): imported but not hashed: {sorted(files - hashed)}"
 
 
 # ------------------------------------------------------------------------------------------------

@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 
 from pipeline.cli import main
 from pipeline.config import load_config
-from pipeline.reduce import reduce_sigma
-from pipeline.faults import INJECT_ENV, KILL_ENV
-from pipeline.netcdf import write_netcdf
-from pipeline.simulate import chunk_dataset
+from pipeline.products.reduce import reduce_sigma
+from faults import INJECT_ENV, KILL_ENV
+from pipeline.run.netcdf import write_netcdf
+from pipeline.run.simulate import chunk_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = ROOT / "configs" / "quick.yaml"
@@ -174,7 +174,7 @@ def uninterrupted_chunk(tmp_path_factory):
 @pytest.mark.parametrize("point", ["during_write", "before_rename"])
 def test_chunk_job_killed_inside_the_writer_leaves_no_file_and_rerun_is_bit_identical(point, tmp_path,
                                                                                      uninterrupted_chunk):
-    """SIGKILL inside the writer (fault injection, pipeline.faults.KILL_ENV): once half of the variables
+    """SIGKILL inside the writer (fault injection, tests/faults.py KILL_ENV): once half of the variables
     are in the temporary file, and once with the whole file written but not yet renamed.  Nothing may exist
     under the final name (a writer that wrote to it directly, or renamed before it finished, fails here);
     the temporary file shows the kill happened inside the write; the rerun equals an uninterrupted run bit

@@ -1,4 +1,4 @@
-"""Global sensitivity analysis (docs/sensitivity.md, pipeline/sensitivity.py): SALib's indices through the
+"""Global sensitivity analysis (docs/sensitivity.md, pipeline/sensitivity/analysis.py): SALib's indices through the
 study's code path (config block, design, chunk datasets, product) against closed forms, the microstructure
 input's beds, the solver runs' independence of chunking and batching, and the workflow target."""
 from __future__ import annotations
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline import sensitivity as S
+from pipeline.sensitivity import analysis as S
 from pipeline.config import ConfigError, config_from_dict, load_config
-from pipeline.netcdf import write_netcdf
+from pipeline.run.netcdf import write_netcdf
 
 ROOT = Path(__file__).resolve().parents[1]
 PI = math.pi
@@ -198,7 +198,7 @@ def test_solver_runs_do_not_depend_on_chunks_or_batches(tiny_cfg):
     spec = S.run_spec(tiny_cfg)
     dz = S.design(tiny_cfg)
     values, beds = S._runs(tiny_cfg, spec, dz, np.arange(dz.X.shape[0]))
-    from pipeline import rare_study
+    from pipeline.rare import study as rare_study
 
     rare_study._FRONT_LEVEL.clear()  # every front level from a run of its own below
     alone = np.concatenate([S.evaluate_runs(tiny_cfg, spec, values[i:i + 1], beds[i:i + 1])[0]
@@ -210,7 +210,7 @@ def test_solver_runs_do_not_depend_on_chunks_or_batches(tiny_cfg):
 
 
 def test_the_mean_bed_lane_gives_the_front_level_of_its_own_run(tiny_cfg):
-    from pipeline import rare_study
+    from pipeline.rare import study as rare_study
 
     run_cfg = S.sample_config(tiny_cfg, {"boundary.left.velocity": 55.0}, 0)
     rare_study._FRONT_LEVEL.clear()
@@ -339,7 +339,7 @@ def test_the_product_and_chunk_files_pass_the_cf_checker(tmp_path):
 
 
 def test_a_physical_bed_has_one_normal_per_grain():
-    """With porosity.field.grain_size the bed's normals are one per grain (pipeline.fields.field_normals), and its
+    """With porosity.field.grain_size the bed's normals are one per grain (pipeline.run.fields.field_normals), and its
     field has one value per cell: 16 grains of 1 mm on the 16 mm bed, 24 cells."""
     cfg = config_from_dict({**TINY, "porosity": {**TINY["porosity"], "field": {"type": "white_noise",
                                                                                "grain_size": 1.0e-3}},

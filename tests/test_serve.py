@@ -1,4 +1,4 @@
-"""The UM-Bridge model server (``hotspots serve``, pipeline/serve.py): a real server process on the loopback
+"""The UM-Bridge model server (``hotspots serve``, pipeline/sensitivity/serve.py): a real server process on the loopback
 interface, called over HTTP with the umbridge client, against ``hotspots simulate`` of the same realization."""
 from __future__ import annotations
 
@@ -16,7 +16,11 @@ import xarray as xr
 
 umbridge = pytest.importorskip("umbridge")
 
-from pipeline import front, products, rare_study  # noqa: E402
+from pipeline.products import front  # noqa: E402
+
+from pipeline.products import blocks as products
+
+from pipeline.rare import study as rare_study
 from pipeline.config import SOLVER_QUANTITIES, load_config  # noqa: E402
 
 STUDY = """\
@@ -76,7 +80,7 @@ def server(tmp_path_factory):
 
 def _simulated(cfg_path, work, overrides, normals):
     """The per-realization quantities of `hotspots simulate` runs: the realization of ``normals`` and the mean bed
-    (its front level), with the owners of each quantity (pipeline.products, front, rare_study)."""
+    (its front level), with the owners of each quantity (pipeline.products.blocks, front, rare_study)."""
     np.save(work / "z.npy", normals)
     sets = [a for k, v in overrides.items() for a in ("-s", f"{k}={v!r}")]
     for name, extra in (("real.nc", ["--normals", str(work / "z.npy"), "--sigma-index", "1"]), ("mean.nc", [])):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pipeline.config import load_config
-from pipeline.parameters import solver_params
-from pipeline.simulate import chunk_dataset
+from pipeline.run.parameters import solver_params
+from pipeline.run.simulate import chunk_dataset
 from solver import eos
 from solver import state as S
 from solver.initial import conserved_state

@@ -7,8 +7,8 @@ import scipy.stats
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline import stats
-from pipeline.stats import (
+from pipeline.products import stats
+from pipeline.products.stats import (
     bootstrap_mean_interval,
     ecdf,
     exceedance_fraction,

@@ -135,7 +135,7 @@ def test_sweep_summary_stacks_every_point(sweep_study):
 
 
 def test_zip_sweep_summary_has_a_point_dimension(sweep_study, tmp_path):
-    from pipeline.sweep import summarize_sweep
+    from pipeline.studies.sweep import summarize_sweep
 
     base = load_config(sweep_study / "point_000" / "config.yaml")
     cfg = config_from_dict({**base.to_dict(), "sweep": {"mode": "zip", "boundary.left.velocity": [70, 50]}})

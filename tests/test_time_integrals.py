@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from pipeline.config import load_config
-from pipeline.parameters import initial_state, solver_params
-from pipeline.simulate import deterministic_dataset, sample_fields
+from pipeline.run.parameters import initial_state, solver_params
+from pipeline.run.simulate import deterministic_dataset, sample_fields
 from solver import state as S
 from solver.integrate import integrate
 
@@ -121,8 +121,8 @@ def test_injected_cells_of_a_uniform_bed():
 def test_energy_budget_flag_needs_a_budget():
     """energy_budget_exceeded compares E_hs with u_p^2/2; without a piston the budget is 0 and the flag is
     never set, whatever heat was deposited."""
-    from pipeline.netcdf import diagnostic_variables
-    from pipeline.parameters import energy_budget
+    from pipeline.run.netcdf import diagnostic_variables
+    from pipeline.run.parameters import energy_budget
 
     def out(e_hs):
         z = np.zeros((4, 2))
@@ -141,7 +141,7 @@ def test_state_divergence_is_the_first_stage_divergence():
     """T_ps uses scheme.state_divergence, the face-velocity divergence of the state itself from the face sweep
     of the first stage of the next step: in every cell with hot-spot heat it is the same bits as the
     divergence that first stage computes (scheme.stage_cells) from the sweep of a fresh buffer."""
-    from pipeline.bench import paper_params, paper_state
+    from pipeline.perf.bench import paper_params, paper_state
     from solver.scheme import (conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all,
                                stage_cells, stage_faces, state_divergence)
 

@@ -1,4 +1,4 @@
-"""A chunk job's time accounted phase by phase (`hotspots run-chunk --timing`, pipeline/timing.py), and the
+"""A chunk job's time accounted phase by phase (`hotspots run-chunk --timing`, pipeline/run/timing.py), and the
 chunk file written without xarray (netcdf.write_variables) being the file xarray writes."""
 import json
 import resource
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pipeline.bench import FIXED_PHASES, OUTPUT_PHASES, SOLVE_PHASE
+from pipeline.perf.bench import FIXED_PHASES, OUTPUT_PHASES, SOLVE_PHASE
 from pipeline.config import load_config
-from pipeline.netcdf import write_netcdf, write_variables
-from pipeline.simulate import chunk_variables
+from pipeline.run.netcdf import write_netcdf, write_variables
+from pipeline.run.simulate import chunk_variables
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper.yaml"

@@ -10,9 +10,9 @@ import pytest
 import xarray as xr
 
 from pipeline.config import load_config
-from pipeline.reduce import reduce_sigma
-from pipeline.netcdf import write_netcdf
-from pipeline.simulate import chunk_dataset
+from pipeline.products.reduce import reduce_sigma
+from pipeline.run.netcdf import write_netcdf
+from pipeline.run.simulate import chunk_dataset
 from pipeline.workflow import FIGURES
 
 ROOT = Path(__file__).resolve().parents[1]

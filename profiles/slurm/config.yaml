@@ -1,6 +1,6 @@
 # Snakemake workflow profile for a SLURM cluster:  snakemake --workflow-profile profiles/slurm
 # Needs the SLURM executor plugin: pip install -e ".[slurm]".  Per-rule runtime (min), mem_mb and threads
-# (-> cpus-per-task) come from the Snakefile's resources (the chunk jobs' memory from pipeline/cost.py).
+# (-> cpus-per-task) come from the Snakefile's resources (the chunk jobs' memory from pipeline/perf/cost.py).
 executor: slurm
 jobs: 100                       # jobs in the queue at a time
 cores: 2                        # CPUs of one node: a grouped job runs at most this many chunks at once

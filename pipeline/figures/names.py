@@ -1,5 +1,5 @@
 """The figure files a study and a sweep write, in drawing order: one definition for the Snakefile (through
-pipeline.workflow), pipeline.figures and pipeline.sweep.  No imports, so that the workflow can read them
+pipeline.workflow), pipeline.figures.paper and pipeline.studies.sweep.  No imports, so that the workflow can read them
 without loading matplotlib."""
 
 FIGURES = ("fig3_profiles.png", "fig4_means_vs_sigma.png", "fig5_mean_fields.png", "fig6_probe.png",

@@ -37,7 +37,7 @@ from fractions import Fraction
 import numpy as np
 
 # the field types of the config contract, and the limits of a physical bed that the config validates
-from .config import FIELD_TYPES, GAUSSIAN_MAX_LENGTH_RATIO, MAX_GRAINS
+from ..config import FIELD_TYPES, GAUSSIAN_MAX_LENGTH_RATIO, MAX_GRAINS
 
 __all__ = ["FIELD_TYPES", "MAX_ATTEMPTS", "realization_rng", "sample_porosity", "porosity_from_normals",
            "BED_TAG", "Bed", "bed_rng", "grain_count", "normals_per_bed", "grains_from_normals", "sample_grains",

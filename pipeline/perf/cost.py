@@ -18,7 +18,7 @@ chunk of dense frames against it within 30 %):
   job) + grind time x cells x steps x realizations (the solve) + ``output_ns_per_value`` x saved frame values
   (fields x frames x cells x realizations: labelling and the compressed NetCDF write).  The three figures come
   from, in this order: ``HOTSPOTS_GRIND_NS`` (the grind time only, ns per cell, step and realization); this
-  machine's ``hotspots bench --save`` (pipeline/machine.py: a chunk job of the paper study timed phase by
+  machine's ``hotspots bench --save`` (pipeline/perf/machine.py: a chunk job of the paper study timed phase by
   phase, ``hotspots run-chunk --timing``, and F2's grind time scaled by the whole-run F2/F0 ratio of the same
   bench); else the documented defaults, with a note saying so: ``DEFAULT_GRIND_NS[model.flow]`` (F0's
   whole-run grind time on one core of the 2-core development machine, docs/performance.md "Where it stands",
@@ -144,7 +144,7 @@ def _frames(cfg) -> int:
 def estimate(cfg) -> Estimate:
     """The cost of one (non-sweep) study."""
     nx, nt, nT = cfg.grid.cells, _frames(cfg), len(cfg.analysis.T_ig)
-    from .netcdf import ALWAYS_SAVED, saved_fields
+    from ..run.netcdf import ALWAYS_SAVED, saved_fields
 
     nf = len(set(cfg.output.fields) | set(ALWAYS_SAVED))  # written by a chunk
     nr = min(cfg.monte_carlo.chunk_size, cfg.monte_carlo.realizations)

@@ -1,7 +1,7 @@
 """Subset simulation: small exceedance probabilities P[g(Z) > t] for a standard-normal input Z ~ N(0, I_d).
 
 Pure numerics (numpy only, no I/O); the solver's performance function and the files live in
-:mod:`pipeline.rare_study`.
+:mod:`pipeline.rare.study`.
 
 Algorithm (Au & Beck 2001, "Estimation of small failure probabilities in high dimensions by subset
 simulation", Prob. Eng. Mech. 16:263-277):

@@ -14,11 +14,11 @@ finite-rate compaction F2 at the default rate) and each thread count, over
 ``steps`` time steps from the initial state; and ``whole_run``: the full model over the paper study's whole
 problem (34 us, its output times and fields), the solve of a real chunk job; and ``chunk_job``: one
 ``hotspots run-chunk --timing`` of the paper study in a process of its own (``chunk_realizations``
-realizations, one thread), its wall and CPU time phase by phase (pipeline/timing.py) and the three figures
-that predict a chunk job's CPU time (pipeline/cost.py): ``fixed_cpu_s`` per job, ``solve_ns_per_cell_step``
+realizations, one thread), its wall and CPU time phase by phase (pipeline/run/timing.py) and the three figures
+that predict a chunk job's CPU time (pipeline/perf/cost.py): ``fixed_cpu_s`` per job, ``solve_ns_per_cell_step``
 and ``output_ns_per_value``; ``ns_per_cell_step`` there is the whole job's CPU time per cell-step, what a
 study pays.  ``save=True`` (``hotspots bench --save``) stores these figures for this machine
-(pipeline/machine.py), where ``hotspots check-config`` and the workflow's resources find them.
+(pipeline/perf/machine.py), where ``hotspots check-config`` and the workflow's resources find them.
 Every kernel is compiled (or loaded from the Numba cache) before timing; the best of five repeats is kept (a
 shared virtual machine varies by 5-10 % from run to run; the best of several is the machine's own speed).
 """
@@ -56,7 +56,7 @@ FIELDS = (state.F_ALPHA_S, state.F_P, state.F_T_PS, state.F_RATE)
 
 def paper_config(cells: int, order: int = 2, realizations: int = 1, seed: int = 1):
     """The paper study (configs/paper.yaml) on ``cells`` cells at sigma = BENCH_SIGMA: the benchmark problem."""
-    from .config import load_config
+    from ..config import load_config
 
     return load_config(PAPER_CONFIG, [f"grid.cells={cells}", f"model.order={order}",
                                       f"model.cfl={0.5 if order == 2 else 0.8}", f"porosity.sigma=[{BENCH_SIGMA}]",
@@ -66,16 +66,16 @@ def paper_config(cells: int, order: int = 2, realizations: int = 1, seed: int = 
 def paper_params(cells: int, order: int = 2, hotspot: int = 1, flow: int = state.FLOW_INSTANT) -> Params:
     """Solver parameters of the paper problem (MUSCL + SSP-RK2 at CFL 0.5, or Euler at 0.8); hotspot 0/1;
     flow F0 or F2 (at the default model.compaction.mu_acc)."""
-    from .config import DEFAULT_MU_ACC
-    from .parameters import solver_params
+    from ..config import DEFAULT_MU_ACC
+    from ..run.parameters import solver_params
 
     return solver_params(paper_config(cells, order))._replace(hotspot=hotspot, flow=flow, mu_acc=DEFAULT_MU_ACC)
 
 
 def paper_state(prm: Params, cells: int, realizations: int, seed: int = 1) -> np.ndarray:
     """Initial conserved state of ``realizations`` random beds of the paper study (white noise, resampled)."""
-    from .parameters import initial_state
-    from .simulate import sample_fields
+    from ..run.parameters import initial_state
+    from ..run.simulate import sample_fields
 
     cfg = paper_config(cells, prm.order, realizations, seed)
     alpha, _ = sample_fields(cfg, 0, range(realizations))
@@ -110,7 +110,7 @@ def _time_whole_run(cells, realizations, threads, repeats, flow=state.FLOW_INSTA
     hot-spot closure runs in few cells; over a whole run the closure runs in every compacted cell behind
     the front and each realization lands its steps on every output time.  This is what a chunk job costs.
     """
-    from .parameters import FIELD_CODE, output_times
+    from ..run.parameters import FIELD_CODE, output_times
 
     cfg = paper_config(cells, 2, realizations)
     prm = paper_params(cells, 2, 1, flow)
@@ -138,7 +138,7 @@ def _time_whole_run(cells, realizations, threads, repeats, flow=state.FLOW_INSTA
 
 def time_chunk_job(cells: int, realizations: int) -> dict:
     """One ``hotspots run-chunk --timing`` of the paper study (``cells`` cells, one chunk of ``realizations``
-    at sigma = BENCH_SIGMA, one thread) in a new process: its timing report (pipeline/timing.py)."""
+    at sigma = BENCH_SIGMA, one thread) in a new process: its timing report (pipeline/run/timing.py)."""
     sets = [f"grid.cells={cells}", f"porosity.sigma=[{BENCH_SIGMA}]", f"monte_carlo.realizations={realizations}",
             f"monte_carlo.chunk_size={realizations}"]
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
@@ -152,7 +152,7 @@ def time_chunk_job(cells: int, realizations: int) -> dict:
 
 
 # ----------------------------------------------------------------------------------------------------
-# One chunk job phase by phase (``hotspots run-chunk --timing``; the recorder is pipeline/timing.py)
+# One chunk job phase by phase (``hotspots run-chunk --timing``; the recorder is pipeline/run/timing.py)
 # ----------------------------------------------------------------------------------------------------
 
 #: the phases a chunk job pays whatever its size (per job, not per realization)
@@ -165,7 +165,7 @@ SOLVE_PHASE = "solve (integrate: steps, frames, accumulators)"
 def load_kernels(cfg, threads: int) -> None:
     """Load the run's kernels from the Numba cache (or compile them) on a tiny problem of the config's own
     types (:func:`warm_up`), so that the solve phase of ``run-chunk --timing`` is the solve alone."""
-    from .timing import phase
+    from ..run.timing import phase
 
     with phase("Numba cache loading"):
         warm_up(cfg, threads=threads)
@@ -195,10 +195,10 @@ def report_chunk_job(cfg, args, chunk, log) -> dict:
     model; the table through ``log``, one JSON object on stdout; returns it."""
     import resource
 
-    from . import timing
-    from .config import load_config
-    from .netcdf import saved_fields, write_variables
-    from .simulate import run_batch
+    from ..run import timing
+    from ..config import load_config
+    from ..run.netcdf import saved_fields, write_variables
+    from ..run.simulate import run_batch
 
     data, coords, attrs = chunk
     rec = timing.active()
@@ -233,7 +233,7 @@ def report_chunk_job(cfg, args, chunk, log) -> dict:
         "cells": cells, "realizations": R, "steps": steps / R, "saved_values": values,
         "ns_per_cell_step": {"wall": 1e9 * result["wall_s"] / (cells * steps),
                              "cpu": 1e9 * result["cpu_s"] / (cells * steps)},
-        # the three terms of the cost model (pipeline/cost.py): per job, per cell-step, per saved value
+        # the three terms of the cost model (pipeline/perf/cost.py): per job, per cell-step, per saved value
         "fixed_cpu_s": cpu_of(FIXED_PHASES),
         "solve_ns_per_cell_step": 1e9 * ph[SOLVE_PHASE]["cpu_s"] / (cells * steps),
         "output_ns_per_value": 1e9 * cpu_of(OUTPUT_PHASES) / values,
@@ -246,7 +246,7 @@ def report_chunk_job(cfg, args, chunk, log) -> dict:
 
 
 def machine_figures(result: dict) -> dict:
-    """The figures of the cost model (pipeline/machine.py FIGURES) from a bench result with a chunk job: its
+    """The figures of the cost model (pipeline/perf/machine.py FIGURES) from a bench result with a chunk job: its
     solve's CPU grind time for F0, F2's scaled by the whole-run (else the fixed-step) F2/F0 ratio of the
     same bench, its fixed CPU time per job and its CPU time per saved value."""
     job = result.get("chunk_job")
@@ -350,7 +350,7 @@ def warm_up(cfg, cells: int = 8, realizations: int = 2, steps: int = 3, threads:
 
     from solver.integrate import compile_kernels
 
-    from .parameters import FIELD_CODE, initial_state, solver_params
+    from ..run.parameters import FIELD_CODE, initial_state, solver_params
 
     prm = solver_params(cfg)
     if jobs > 1:

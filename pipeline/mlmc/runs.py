@@ -1,8 +1,8 @@
 """Multilevel Monte Carlo on the solver: coupled samples, level files, the rounds of the adaptive algorithm
-and the product ``mlmc.nc`` (the estimators are in :mod:`pipeline.mlmc`).
+and the product ``mlmc.nc`` (the estimators are in :mod:`pipeline.mlmc.estimators`).
 
 **Levels.** Level l runs the study on ``mlmc.cells[l]`` cells (the grids double). A sample of level l >= 1 is
-a coupled pair: ONE physical bed (porosity.field.grain_size; pipeline/fields.py), averaged onto grid l and
+a coupled pair: ONE physical bed (porosity.field.grain_size; pipeline/run/fields.py), averaged onto grid l and
 onto grid l-1 (:func:`coupled_fields`), both runs solved, and the per-realization quantities of both kept.
 Level 0's samples are single runs on the coarsest grid. Levels never draw independent beds for the two
 members of a pair; the samples of different levels are independent (their bed realization indices differ,
@@ -14,12 +14,12 @@ telescoping sum needs (a per-cell field, whose law changes with the grid, is ref
 
 - ``peak_T_ps``: max over bed cells and every step of T_ps (the solver's per-step accumulator), K;
 - ``front_probe``: the front-following probe, the peak T_ps within analysis.probe.front_window of the
-  realization's own front at t_h (pipeline/front.py rules; the front level is the uniform mean bed's, as in
-  the rare-event study, :func:`pipeline.rare_study.front_level`, on each level's own grid), K;
+  realization's own front at t_h (pipeline/products/front.py rules; the front level is the uniform mean bed's, as in
+  the rare-event study, :func:`pipeline.rare.study.front_level`, on each level's own grid), K;
 - ``mean_rate_spacetime``: sum_x int Rdot dt / sum_x bed_time (the space-time mean of the rate), s-1;
 - ``mean_time_above``: the mean over the bed length of the total time with T_ps > T (per threshold), s;
 - the exceedances P[g > T] of ``peak_T_ps`` and ``front_probe`` through the smoothed indicator of
-  :mod:`pipeline.mlmc` (width delta_l = mlmc.smoothing.width 2^(-rate l)).
+  :mod:`pipeline.mlmc.estimators` (width delta_l = mlmc.smoothing.width 2^(-rate l)).
 
 A sample whose run failed on either grid, or whose quantities are not finite (no front found), is counted
 and left out of the statistics of its level.
@@ -47,8 +47,8 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from . import mlmc
-from .netcdf import global_attrs
+from . import estimators as mlmc
+from ..run.netcdf import global_attrs
 
 #: Tag of the multilevel samples' bed realization indices (sample_realization).
 MLMC_TAG = 0x4D4C
@@ -83,7 +83,7 @@ def level_config(cfg, level: int):
     (alpha_s, T_ps), frames at every half of t_h (the probe needs the frame at t_h; the other quantities
     come from the exact per-step accumulators) and the exceedance thresholds as analysis.T_ig (the
     accumulated time above)."""
-    from .config import config_from_dict
+    from ..config import config_from_dict
 
     d = cfg.to_dict()
     d["grid"]["cells"] = int(cfg.mlmc.cells[level])
@@ -107,9 +107,9 @@ def sample_realization(level: int, sample: int) -> int:
 
 def coupled_fields(cfg, sigma_index: int, level: int, samples) -> tuple[np.ndarray, np.ndarray | None]:
     """alpha_s of the samples of ``level`` on grid l (nx_l, n) and on grid l-1 (nx_{l-1}, n): the cell
-    averages of ONE physical bed per sample (:func:`pipeline.fields.sample_field` on both grids from one
+    averages of ONE physical bed per sample (:func:`pipeline.run.fields.sample_field` on both grids from one
     draw; None at level 0)."""
-    from .fields import sample_field
+    from ..run.fields import sample_field
 
     por, m = cfg.porosity, cfg.mlmc
     sigma = por.sigma[sigma_index]
@@ -122,8 +122,8 @@ def coupled_fields(cfg, sigma_index: int, level: int, samples) -> tuple[np.ndarr
 
 def plain_fields(cfg, sigma_index: int, realizations) -> np.ndarray:
     """alpha_s on the finest level's grid of the plain Monte Carlo realizations: the beds the study's own
-    Monte Carlo chunks run (:func:`pipeline.simulate.sample_fields` on that grid)."""
-    from .simulate import sample_fields
+    Monte Carlo chunks run (:func:`pipeline.run.simulate.sample_fields` on that grid)."""
+    from ..run.simulate import sample_fields
 
     return sample_fields(level_config(cfg, len(cfg.mlmc.cells) - 1), sigma_index, realizations)[0]
 
@@ -141,9 +141,9 @@ def evaluate(lcfg, alpha: np.ndarray, threads: int = 1) -> dict:
     ``mean_time_above`` (n, thresholds); ``status``, ``work`` (cells x steps) and ``cpu_time`` (s, total)."""
     from solver.state import BED_FRACTION
 
-    from .front import first_bed_cell, front_cell, window_around, window_half_cells
-    from .rare_study import _probe_frame, front_level
-    from .simulate import run_batch
+    from ..products.front import first_bed_cell, front_cell, window_around, window_half_cells
+    from ..rare.study import _probe_frame, front_level
+    from ..run.simulate import run_batch
 
     nx, n = alpha.shape
     half = window_half_cells(lcfg.analysis.probe.front_window, lcfg.dx)
@@ -553,7 +553,7 @@ def mlmc_product(cfg, files, plain_files=()) -> xr.Dataset:
         "smoothing": "P[g > T]: G((g - T)/delta_l), G the integral of the biweight kernel on [-1, 1] (Giles, Nagapetyan & Ritter 2015); "
                      f"delta_l = {cfg.mlmc.smoothing_width:g} K 2^(-{cfg.mlmc.smoothing_rate:g} l), delta_l on the fine and delta_l-1 on the coarse member",
         "cost": "allocation cost: measured solver work (cells x steps per sample); CPU time recorded beside it",
-        "beds": "one physical bed per sample (porosity.field.grain_size), its exact cell averages on both grids of the pair (pipeline/mlmc_runs.py coupled_fields)",
+        "beds": "one physical bed per sample (porosity.field.grain_size), its exact cell averages on both grids of the pair (pipeline/mlmc/runs.py coupled_fields)",
     })
     return ds
 

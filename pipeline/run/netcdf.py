@@ -15,8 +15,9 @@ import numpy as np
 from solver import state as S
 from solver.integrate import TRACKED
 
-from . import __version__, faults
-from .config import AUDIT_FIELDS, OUTPUT_FIELDS
+from .. import __version__
+from .checkpoints import reach
+from ..config import AUDIT_FIELDS, OUTPUT_FIELDS
 from .fields import describe_bed
 from .parameters import energy_budget, initial_relaxation_time
 
@@ -78,7 +79,7 @@ def saved_fields(cfg):
 
 def global_attrs(cfg, title):
     """The global attributes of every hotspots NetCDF file: CF conventions, provenance, the resolved config,
-    F2's rate and the random bed (:func:`pipeline.fields.describe_bed`)."""
+    F2's rate and the random bed (:func:`pipeline.run.fields.describe_bed`)."""
     return {
         "Conventions": "CF-1.10",
         "title": title,
@@ -234,11 +235,9 @@ def _write_atomic(path, names, write) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        if faults.kill_requested("during_write"):  # a partial file: half of the variables
-            write(tmp, names[: max(1, len(names) // 2)])
-            faults.kill_here("during_write")
+        reach("during_write", partial=lambda: write(tmp, names[: max(1, len(names) // 2)]))
         write(tmp, names)
-        faults.kill_here("before_rename")
+        reach("before_rename")
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

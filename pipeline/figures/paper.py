@@ -41,9 +41,9 @@ import xarray as xr  # noqa: E402
 
 from solver.state import BED_FRACTION  # noqa: E402  (bed material where inflow_fraction < BED_FRACTION)
 
-from . import stats  # noqa: E402
-from .errors import EXIT_INPUT  # noqa: E402
-from .figure_names import FIGURES  # noqa: E402  (the file names, in the order of _MAKERS)
+from ..products import stats  # noqa: E402
+from ..errors import EXIT_INPUT  # noqa: E402
+from .names import FIGURES  # noqa: E402  (the file names, in the order of _MAKERS)
 
 __all__ = ["make_figures", "open_study", "FIGURES"]
 

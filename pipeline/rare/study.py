@@ -1,8 +1,8 @@
 """Subset simulation on the solver (physics.md 6.5): performance functions, level files and the product.
 
 The random input of one realization is the standard-normal vector z (one entry per cell; for a physical
-bed the normals behind its grains, :func:`pipeline.fields.field_normals`) behind its porosity field,
-mapped to alpha_s by :func:`pipeline.fields.porosity_from_normals` so that its law is that of the plain
+bed the normals behind its grains, :func:`pipeline.run.fields.field_normals`) behind its porosity field,
+mapped to alpha_s by :func:`pipeline.run.fields.porosity_from_normals` so that its law is that of the plain
 Monte Carlo sampler: for white noise the inverse-CDF map of the truncated marginal
 (exact); for correlated fields the untruncated Gaussian field, with truncation part of the event
 (a field outside the bounds has g = -inf and is not run), and P[E] = P[E and inside] / P[inside] with
@@ -40,10 +40,10 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from . import rare
-from .fields import field_normals, porosity_from_normals
-from .netcdf import global_attrs
-from .parameters import FIELD_CODE, initial_state, output_times, solver_params
+from . import subset as rare
+from ..run.fields import field_normals, porosity_from_normals
+from ..run.netcdf import global_attrs
+from ..run.parameters import FIELD_CODE, initial_state, output_times, solver_params
 
 #: Spawn-key tag of the subset-simulation streams (issue number 13; plain Monte Carlo keys have length 2).
 RARE_TAG = 13
@@ -79,7 +79,7 @@ def mean_bed(cfg) -> np.ndarray:
 
 def mean_bed_front_level(cfg, out, lane: int = 0) -> float:
     """:func:`front_level` from a solver result (of :func:`_solve`) whose lane ``lane`` is the mean bed."""
-    from .front import first_bed_cell
+    from ..products.front import first_bed_cell
 
     a_h = out["frames"][0, _probe_frame(cfg), :, lane]
     start = first_bed_cell(out["frames"][2, _probe_frame(cfg), :, lane])
@@ -99,15 +99,15 @@ def _solve(cfg, alpha, threads):
 
 def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: bool = False) -> dict:
     """Both performance functions of the fields ``alpha`` (nx, R): dict of (R,) arrays and ``status``, and the
-    per-realization ``rate_integral`` (R,) and ``residence_time`` (T_ig, R) of pipeline.products (NaN where a
+    per-realization ``rate_integral`` (R,) and ``residence_time`` (T_ig, R) of pipeline.products.blocks (NaN where a
     realization failed).
 
     ``with_mean_bed``: the mean bed runs as one more lane of the first batch, and the front level is taken from
     it (the value :func:`front_level` gives, without a solver call of its own: lanes are independent, so its bits
     are those of a run alone).  Worth it where the batches are small, since a batch is padded to whole vectors.
     """
-    from .front import first_bed_cell, front_cell, window_around, window_half_cells
-    from .products import rate_integral, residence_time
+    from ..products.front import first_bed_cell, front_cell, window_around, window_half_cells
+    from ..products.blocks import rate_integral, residence_time
 
     nx, n = alpha.shape
     half = window_half_cells(cfg.analysis.probe.front_window, cfg.dx)
@@ -419,7 +419,7 @@ def rare_product(cfg, level_files) -> xr.Dataset:
 def plain_mc_dataset(cfg, sigma_index: int, start: int, count: int, threads: int = 1) -> xr.Dataset:
     """Both performance functions for plain Monte Carlo realizations start..start+count-1, fields drawn by the
     rejection sampler with the study's seeds (the same fields as the Monte Carlo chunks)."""
-    from .simulate import sample_fields
+    from ..run.simulate import sample_fields
 
     real = np.arange(start, start + count)
     alpha, _ = sample_fields(cfg, sigma_index, real)
@@ -439,7 +439,7 @@ def plain_mc_dataset(cfg, sigma_index: int, start: int, count: int, threads: int
 
 def mc_exceedance(files, performance, T_ig) -> dict:
     """{sigma: (k, n, P, lo, hi)} from plain_mc files (g_<performance>) or Monte Carlo chunk files (T_ps_max)."""
-    from .stats import wilson_interval
+    from ..products.stats import wilson_interval
 
     g_by_sigma: dict = {}
     for f in files:

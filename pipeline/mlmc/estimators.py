@@ -2,7 +2,7 @@
 adaptive algorithm.
 
 Pure numerics (numpy only, no I/O); the solver's coupled samples, the files and the product live in
-:mod:`pipeline.mlmc_runs`.
+:mod:`pipeline.mlmc.runs`.
 
 Levels and corrections (Giles 2008, "Multilevel Monte Carlo path simulation", Oper. Res. 56:607-617; Giles
 2015, "Multilevel Monte Carlo methods", Acta Numerica 24:259-328, Sec. 2). Level l = 0..L solves on the grid

@@ -12,7 +12,7 @@ def plot_rare_events(cfg, product, mc_files, output) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .rare_study import mc_exceedance
+    from ..rare.study import mc_exceedance
 
     ds = xr.open_dataset(product).load()
     T = ds.T_ig.values

@@ -4,7 +4,7 @@ that the probe and the example profiles need.
 
 The frames, (realization, x, t) per field, are the only inputs of a reduction that grow with the number of
 realizations times the grid; they are read ``BLOCK_REALIZATIONS`` realizations at a time (whatever the chunk
-files are), one chunk file open at a time (without HDF5 chunk cache, pipeline.reduce), so the memory of the
+files are), one chunk file open at a time (without HDF5 chunk cache, pipeline.products.reduce), so the memory of the
 pass does not grow with the ensemble.  The per-realization accumulators and
 diagnostics, (realization, x[, T_ig]), are gathered whole by the caller: the pooled KDEs, quantiles and
 bootstraps need every value.

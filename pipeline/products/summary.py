@@ -1,5 +1,5 @@
 """The across-sigma summary (``hotspots summarize``): the scalar and per-threshold products of every sigma
-stacked along ``sigma`` (design.md 5); the per-sigma products come from pipeline.reduce."""
+stacked along ``sigma`` (design.md 5); the per-sigma products come from pipeline.products.reduce."""
 from __future__ import annotations
 
 import sys
@@ -7,7 +7,7 @@ import sys
 import xarray as xr
 
 from .reduce import _write
-from .netcdf import global_attrs
+from ..run.netcdf import global_attrs
 
 SUMMARY_EXCLUDE_DIMS = {"x", "t", "probe_T_grid", "front_T_grid", "tau_point", "realization_ok", "offset", "failed"}
 

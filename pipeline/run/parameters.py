@@ -12,7 +12,7 @@ from solver import state as S
 from solver.initial import conserved_state
 from solver.params import Params
 
-from .config import ConfigError
+from ..config import ConfigError
 
 #: saved field name -> the solver's frame code (solver/state.py FIELD_NAMES)
 FIELD_CODE = {name: code for code, name in enumerate(S.FIELD_NAMES)}

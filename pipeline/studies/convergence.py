@@ -18,7 +18,7 @@ The observed order from three successive grids (ratio 2) is p = log2((f1 - f2)/(
 estimate f3 + (f3 - f2)/(2^p - 1) (meaningful where p > 0 and the differences have one sign).
 
 The Monte Carlo part runs the same realizations on every grid of ``mc_cells``. With a physical bed
-(``porosity.field.grain_size``) each grid takes the cell averages of the same beds (pipeline/fields.py), so
+(``porosity.field.grain_size``) each grid takes the cell averages of the same beds (pipeline/run/fields.py), so
 the per-realization quantities can be compared pathwise: for g the bed peak T_ps (the maximum of the exact
 T_ps_max accumulator over the bed) and the front-following peak, E|g_l - g_(l-1)| and Var(g_l - g_(l-1))
 per pair of successive grids, their observed decay rates log2 of the ratio of successive pairs'
@@ -110,7 +110,7 @@ def richardson(f, p):
 def deterministic_config(cfg, cells, flow, rate_factor, cfl=None):
     """The uniform-bed (porosity: null) deterministic variant of ``cfg`` at ``cells`` cells, ``flow`` and
     mu_acc times ``rate_factor`` (F2), with the fields the metrics need."""
-    from .config import config_from_dict
+    from ..config import config_from_dict
 
     d = cfg.to_dict()
     d["hotspot"]["pore_radius"] = cfg.resolved_pore_radius  # 'grain' needs the porosity block dropped here
@@ -131,7 +131,7 @@ def deterministic_row(cfg, cells, flow, rate_factor, cfl=None):
     """Metrics (run_metrics) and wall time of one deterministic run."""
     import time
 
-    from .simulate import deterministic_dataset
+    from ..run.simulate import deterministic_dataset
 
     c = deterministic_config(cfg, cells, flow, rate_factor, cfl)
     t0 = time.perf_counter()
@@ -168,7 +168,7 @@ def load_study(path, overrides=()):
     the block, the others apply to the study config."""
     from pathlib import Path
 
-    from .config import ConfigError, config_from_dict, parse_override, yaml_load
+    from ..config import ConfigError, config_from_dict, parse_override, yaml_load
 
     raw = yaml_load(Path(path).read_text())
     if not isinstance(raw, dict):
@@ -233,14 +233,14 @@ def load_study(path, overrides=()):
 
 def _det_task(args):
     cfg_yaml, cells, flow, rf, cfl = args
-    from .config import config_from_dict, yaml_load
+    from ..config import config_from_dict, yaml_load
 
     return deterministic_row(config_from_dict(yaml_load(cfg_yaml)), cells, flow, rf, cfl)
 
 
 def mc_config(cfg, cells, flow, sigma, realizations):
     """The Monte Carlo variant of ``cfg``: one sigma, one chunk of ``realizations``, at ``cells`` cells."""
-    from .config import config_from_dict
+    from ..config import config_from_dict
 
     d = cfg.to_dict()
     d["grid"]["cells"] = int(cells)
@@ -260,22 +260,22 @@ def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
     """P[T_ps > T_ig] of one ensemble at ``cells`` cells, and each realization's bed and front peaks.
 
     Beds: a physical bed (``porosity.field.grain_size``) is averaged over this grid's cells, the same bed on
-    every grid (pipeline/fields.py); a per-cell field is sampled on the study's own grid (``cfg.grid.cells``)
+    every grid (pipeline/run/fields.py); a per-cell field is sampled on the study's own grid (``cfg.grid.cells``)
     and injected piecewise-constant into the finer grids (physics.md 6.2). Either way every grid sees the
     same beds. Front-following probe: each realization's peak T_ps within ``window`` (whole cells,
-    :func:`pipeline.front.window_half_cells`) of its own front at t_h, the first cell from the piston side of
+    :func:`pipeline.products.front.window_half_cells`) of its own front at t_h, the first cell from the piston side of
     the bed material whose alpha_s falls below the midpoint between alpha_s0 and the realization's compacted
-    value (:func:`pipeline.front.front_cell`: grains ahead of the front above that level do not move it),
+    value (:func:`pipeline.products.front.front_cell`: grains ahead of the front above that level do not move it),
     with a Wilson 95 % interval. Bed peak: the maximum over the bed of the exact T_ps_max accumulator (bed material, every
     step). Pooled: the space-time fraction of time above T_ig (time-weighted, every step, the bed within
     ``window`` of the piston face left out), mean over realizations with a bootstrap 95 % interval.
     ``front_peak`` and ``bed_peak`` (realizations,) are NaN for a failed realization (and front_peak where
     no front is found).
     """
-    from . import stats
-    from .front import first_bed_cell, front_cell, window_around, window_half_cells
-    from .parameters import output_times
-    from .simulate import run_batch, sample_fields
+    from ..products import stats
+    from ..products.front import first_bed_cell, front_cell, window_around, window_half_cells
+    from ..run.parameters import output_times
+    from ..run.simulate import run_batch, sample_fields
 
     c = mc_config(cfg, cells, flow, sigma, realizations)
     if cfg.porosity.field.grain_size is not None:
@@ -360,7 +360,7 @@ def paired_probability_change(g, T_ig):
     indicator differences, with its percentile-bootstrap 95 % interval ``change_lo``, ``change_hi``, and
     ``within`` (int8): 1 where P_(l-1) lies inside the Wilson interval of P_l (pairs, T).
     """
-    from . import stats
+    from ..products import stats
 
     g = np.asarray(g, dtype=np.float64)
     T = np.asarray(T_ig, dtype=np.float64)
@@ -389,7 +389,7 @@ def paired_probability_change(g, T_ig):
 
 def _mc_task(args):
     cfg_yaml, n, flow, sigma, realizations, window = args
-    from .config import config_from_dict, yaml_load
+    from ..config import config_from_dict, yaml_load
 
     return mc_row(config_from_dict(yaml_load(cfg_yaml)), n, flow, sigma, realizations, window)
 
@@ -591,7 +591,7 @@ def run_study(cfg, study, jobs=1, log=None):
     ``deterministic`` is false) and the Monte Carlo part with its pathwise comparison."""
     import xarray as xr
 
-    from .netcdf import global_attrs
+    from ..run.netcdf import global_attrs
 
     say = log or (lambda *a: None)
     text = cfg.to_yaml()

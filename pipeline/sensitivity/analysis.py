@@ -17,14 +17,14 @@ The study is the ``sensitivity`` block of the config (design.md 3).  Sampling an
 
 **The microstructure as one input.**  With ``microstructure: true`` the standard normals behind the porosity
 field (one per cell, or per grain of a physical bed, mapped to alpha_s by
-:func:`pipeline.fields.porosity_from_normals`, as in subset simulation) are one group.  SALib carries it as one more variable ``microstructure``, uniform on [0, 1):
+:func:`pipeline.run.fields.porosity_from_normals`, as in subset simulation) are one group.  SALib carries it as one more variable ``microstructure``, uniform on [0, 1):
 its value u, with the index b of the base sample (Sobol') or trajectory (Morris) the run belongs to, seeds the
 normals, ``SeedSequence(seed, spawn_key=(MICROSTRUCTURE_TAG, b, bits of u))`` (:func:`bed_normals`).  The
 runs that take the group from the same matrix row therefore share one bed, and every other pair of rows has
 independent beds: exactly the design with all the normals as columns of the matrix, swapped as a group,
 without storing them.  Its index is the share of the variance that a different bed of the same statistics
 explains.  A correlated field outside ``porosity.bounds`` is redrawn from the same stream, which gives the
-rejection sampler's law (pipeline/fields.py).  Without the microstructure every run has the mean bed.
+rejection sampler's law (pipeline/run/fields.py).  Without the microstructure every run has the mean bed.
 
 **The runs.**  A run is one realization of the study with the sampled inputs applied to the config
 (:func:`sample_config`; ``porosity.sigma`` becomes the one value the field uses) and its bed.  The solver's
@@ -33,15 +33,15 @@ config: each group is one batch of the lane kernels, and the runs of a base samp
 bed (A and AB_microstructure; the two points of a Morris step along the microstructure) share one.  Most
 groups are one run; a batch is padded to whole SIMD vectors (solver/state.py VECTOR_LANES), so a run costs
 about as much as VECTOR_LANES realizations of a full batch, and the mean bed that gives the front level rides
-in the padding (:func:`pipeline.rare_study.evaluate_fields` ``with_mean_bed``).  A realization's bits do not
+in the padding (:func:`pipeline.rare.study.evaluate_fields` ``with_mean_bed``).  A realization's bits do not
 depend on its batch, so the results do not depend on the chunking or the order of the jobs.
 
 **Quantities** (config.SOLVER_QUANTITIES), computed by their owners: ``peak_T_ps`` (K, the maximum over bed
 cells and every step of T_ps, the accumulator of the rare-event performance T_ps_max), ``front_peak`` (K, the
 front-following probe of subset simulation: the peak T_ps within analysis.probe.front_window of the run's own
 front at t_h, the front level from the mean bed of the run's config), ``residence_time`` (s, the longest
-contiguous time any bed cell spends above ``sensitivity.T_ig``, pipeline.products.residence_time),
-``rate_integral`` (m, pipeline.products.rate_integral) and its natural logarithm ``log_rate_integral`` (the rate
+contiguous time any bed cell spends above ``sensitivity.T_ig``, pipeline.products.blocks.residence_time),
+``rate_integral`` (m, pipeline.products.blocks.rate_integral) and its natural logarithm ``log_rate_integral`` (the rate
 integral spans many decades, so a few runs carry its variance; the indices of its logarithm say which input
 moves its order of magnitude).  The analytic test models have one quantity ``y``:
 ``ishigami`` (sin x1 + a sin^2 x2 + b x3^4 sin x1, a = 7, b = 0.1) and ``linear`` (the sum of the inputs, plus
@@ -62,10 +62,10 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from .config import ANALYTIC_QUANTITIES, SOLVER_QUANTITIES, config_from_dict
-from .errors import NumericalFailure
-from .fields import MAX_ATTEMPTS, field_normals, porosity_from_normals
-from .netcdf import global_attrs
+from ..config import ANALYTIC_QUANTITIES, SOLVER_QUANTITIES, config_from_dict
+from ..errors import NumericalFailure
+from ..run.fields import MAX_ATTEMPTS, field_normals, porosity_from_normals
+from ..run.netcdf import global_attrs
 
 __all__ = ["MICROSTRUCTURE", "Design", "RunSpec", "run_spec", "residence_threshold", "design", "n_chunks", "chunk_blocks", "bed_normals", "sample_config",
            "field_from_normals", "n_normals", "evaluate_runs", "evaluate_realization", "chunk_dataset", "sensitivity_product",
@@ -237,7 +237,7 @@ def sample_config(cfg, values, sigma_index: int = 0) -> object:
 
 
 def n_normals(cfg) -> int:
-    """The standard normals of one bed: one per cell, or per grain of a physical bed (pipeline.fields.field_normals);
+    """The standard normals of one bed: one per cell, or per grain of a physical bed (pipeline.run.fields.field_normals);
     grid.cells without a porosity block (the analytic models)."""
     if cfg.porosity is None:
         return int(cfg.grid.cells)
@@ -247,7 +247,7 @@ def n_normals(cfg) -> int:
 def field_from_normals(run_cfg, z):
     """alpha_s (grid.cells,) of the standard normals ``z`` (:func:`n_normals`) under the run's porosity (its one
     sigma), and whether the field lies in porosity.bounds (always for white noise;
-    pipeline.fields.porosity_from_normals, per cell or per grain of a physical bed)."""
+    pipeline.run.fields.porosity_from_normals, per cell or per grain of a physical bed)."""
     por = run_cfg.porosity
     alpha, inside = porosity_from_normals(np.asarray(z, float)[None, :], por.mean, por.sigma[0], por.field.type,
                                           por.field.correlation_length, run_cfg.dx, tuple(por.bounds),
@@ -262,7 +262,7 @@ def bed_normals(cfg, block: int, u: float, run_cfg=None) -> np.ndarray:
 
     Stream ``SeedSequence(seed, spawn_key=(MICROSTRUCTURE_TAG, block, high and low 32 bits of u))``.  With a
     correlated field (``run_cfg``: the run's config) a draw whose field leaves porosity.bounds is replaced by the
-    next one of the stream, the law of the rejection sampler (pipeline.fields.sample_porosity)."""
+    next one of the stream, the law of the rejection sampler (pipeline.run.fields.sample_porosity)."""
     bits = int(np.float64(u).view(np.uint64))
     seq = np.random.SeedSequence(_seed(cfg), spawn_key=(MICROSTRUCTURE_TAG, int(block), bits >> 32,
                                                         bits & 0xFFFFFFFF))
@@ -292,7 +292,7 @@ def evaluate_runs(cfg, spec: RunSpec, values: np.ndarray, beds, threads: int = 1
     and beds ``beds`` (a list of standard-normal vectors, or None entries for the mean bed).
 
     Solver runs are grouped by their resolved config, one batch of the lane kernels per group
-    (:func:`pipeline.rare_study.evaluate_fields`, the mean bed as one more lane for the front level)."""
+    (:func:`pipeline.rare.study.evaluate_fields`, the mean bed as one more lane for the front level)."""
     names = spec.quantities
     n = values.shape[0]
     keys = spec.keys
@@ -306,7 +306,7 @@ def evaluate_runs(cfg, spec: RunSpec, values: np.ndarray, beds, threads: int = 1
             y = x.sum(axis=1) + np.array([0.0 if z is None else z[0] for z in beds])
         out[:, 0] = y
         return out, status
-    from .rare_study import evaluate_fields, mean_bed
+    from ..rare.study import evaluate_fields, mean_bed
 
     run_cfgs = [sample_config(cfg, dict(zip(keys, row)), spec.sigma_index) for row in values]
     groups: dict[str, list[int]] = {}
@@ -653,7 +653,7 @@ def plot_sensitivity(product, output) -> None:
 
 def estimate_cost(cfg) -> tuple[int, int, float]:
     """(runs, solver batches, CPU seconds) of the study's solver runs: one batch per distinct run config, each
-    padded to whole vectors of VECTOR_LANES realizations, at the grind time of pipeline.cost."""
+    padded to whole vectors of VECTOR_LANES realizations, at the grind time of pipeline.perf.cost."""
     s = cfg.sensitivity
     problem = _problem(cfg)
     G = len(dict.fromkeys(problem.get("groups", problem["names"])))
@@ -663,7 +663,7 @@ def estimate_cost(cfg) -> tuple[int, int, float]:
         return runs, 0, 0.0
     from solver.state import VECTOR_LANES
 
-    from .cost import grind_ns, steps_per_realization
+    from ..perf.cost import grind_ns, steps_per_realization
 
     batches = s.N * (block - (1 if s.microstructure else 0))
     g, _ = grind_ns(cfg.model.flow)

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .config import ConfigError, config_from_dict, yaml_load
-from .errors import EXIT_INPUT
+from ..config import ConfigError, config_from_dict, yaml_load
+from ..errors import EXIT_INPUT
 
 #: Units of the leaf keys a sweep may vary (SI, CF/UDUNITS spelling); keys not listed are "1".
 KEY_UNITS = {
@@ -57,8 +57,8 @@ def _coord(name, key, values, dim):
 
 def summarize_sweep(cfg, files, output) -> int:
     """Stack the points' summaries (any order) into the sweep summary; return the exit code."""
-    from .reduce import _write
-    from .netcdf import global_attrs
+    from ..products.reduce import _write
+    from ..run.netcdf import global_attrs
 
     sweep = cfg.sweep
     points = [tuple(v for _, v in p) for p in sweep.points()]
@@ -143,7 +143,7 @@ def sweep_figures(cfg, summary_path, out_dir) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .figure_names import SWEEP_FIGURES
+    from ..figures.names import SWEEP_FIGURES
 
     means_png, probe_png = SWEEP_FIGURES
     try:

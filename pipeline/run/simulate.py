@@ -1,6 +1,6 @@
 """Runs: one deterministic case or one Monte Carlo chunk, from a Config to a labelled xarray Dataset
-(design.md 5).  The config -> solver mapping is in :mod:`pipeline.parameters`, the NetCDF schema and the
-writer in :mod:`pipeline.netcdf`, fault injection in :mod:`pipeline.faults`.
+(design.md 5).  The config -> solver mapping is in :mod:`pipeline.run.parameters`, the NetCDF schema and the
+writer in :mod:`pipeline.run.netcdf`, the points where tests inject faults in :mod:`pipeline.run.checkpoints`.
 """
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import numpy as np
 from solver import state as S
 from solver.integrate import integrate
 
-from . import faults
-from .errors import NumericalFailure
+from .checkpoints import reach
+from ..errors import NumericalFailure
 from .fields import realization_rng, sample_bed, sample_porosity
 from .netcdf import ALWAYS_SAVED, coordinates, global_attrs, run_variables, saved_fields
 from .parameters import FIELD_CODE, cell_centres, initial_state, output_times, solver_params
@@ -28,11 +28,11 @@ __all__ = ["NumericalFailure", "run_batch", "deterministic_dataset", "sample_fie
 
 def run_batch(cfg, alpha_s, threads=1, labels=None):
     """Integrate the realizations of ``alpha_s`` (nx, R) (None: the mean bed) to t_end; the solver's raw
-    result dict plus ``wall_time``.  ``labels`` name the lanes for fault injection (:mod:`pipeline.faults`)."""
+    result dict plus ``wall_time``.  ``labels`` name the lanes for the tests' fault injection (:mod:`pipeline.run.checkpoints`)."""
     with phase("initial state"):
         prm = solver_params(cfg)
         U = initial_state(cfg, prm, alpha_s)
-        faults.inject_failures(U, labels, cfg.grid.cells)
+        reach("initial_state", U=U, labels=labels, cells=cfg.grid.cells)
         field_ids = [FIELD_CODE[f] for f in saved_fields(cfg)]
     with phase("solve (integrate: steps, frames, accumulators)"):
         t0 = _time.perf_counter()

@@ -1,10 +1,10 @@
-"""Per-sigma products (``hotspots reduce``); the across-sigma summary is pipeline.summary.
+"""Per-sigma products (``hotspots reduce``); the across-sigma summary is pipeline.products.summary.
 
 Reductions read the chunk files of one sigma lazily (Dask-xarray, design.md 6, under the synchronous
 scheduler because HDF5 is not thread-safe).  The saved frames, the only inputs that grow with realizations
-times the grid, are read a block of realizations at a time (pipeline.ensemble), so the memory does not grow
+times the grid, are read a block of realizations at a time (pipeline.products.ensemble), so the memory does not grow
 with the ensemble; the per-realization accumulators and diagnostics are gathered whole.  The shared product
-blocks are in pipeline.products, the front and bed rules in pipeline.front.  Estimators are those of
+blocks are in pipeline.products.blocks, the front and bed rules in pipeline.products.front.  Estimators are those of
 physics.md 6.4 and 11:
 
 - ensemble means <T_ps>_s(x, t), <Rdot>_s(x, t) and the exceedance fraction P[T_ps > T_ig](x, t) with
@@ -12,7 +12,7 @@ physics.md 6.4 and 11:
 - the probe (x_h, t_h): t_h = analysis.probe.t (the saved frame at or just below it), x_h on the
   ensemble-mean front at t_h (``x: auto``) or the configured x; at the probe the empirical exceedance with
   its Wilson interval, the KDE PDF and CDF of T_ps (Gaussian kernel, MATLAB ksdensity bandwidth
-  h = MAD/0.6745 (4/(3N))^(1/5), see pipeline.stats), the same at +-2 cells, and the front-following probe
+  h = MAD/0.6745 (4/(3N))^(1/5), see pipeline.products.stats), the same at +-2 cells, and the front-following probe
   (each realization's peak T_ps within analysis.probe.front_window, in whole cells, of its own front at t_h);
 - pooled space-time exceedance (time-weighted: sum of dt with T_ps > T_ig over every step, from the exact
   accumulators), residence time (total and longest contiguous time above) as reflected KDEs, and the
@@ -44,11 +44,11 @@ from solver.state import BED_FRACTION
 
 from . import stats
 from .ensemble import dataset_blocks, file_blocks, file_realizations, frame_statistics, in_realization_order
-from .errors import EXIT_INPUT, EXIT_NUMERICAL
+from ..errors import EXIT_INPUT, EXIT_NUMERICAL
 from .front import first_bed_cell, front_cell, front_levels, front_position, window_around, window_half_cells
-from .netcdf import global_attrs, write_netcdf
-from .parameters import energy_budget
-from .products import BED, FRAME_NOTE, QUANTILES, kde_block, mean_interval, rate_integral, residence_block
+from ..run.netcdf import global_attrs, write_netcdf
+from ..run.parameters import energy_budget
+from .blocks import BED, FRAME_NOTE, QUANTILES, kde_block, mean_interval, rate_integral, residence_block
 
 PROBE_OFFSETS = np.arange(-2, 3)
 REQUIRED_FIELDS = ("alpha_s", "T_ps", "rate", "inflow_fraction")

@@ -2,12 +2,12 @@
 
 UM-Bridge (umbridge on PyPI) lets UQ software (UQLab, MUQ, QMCPy, or any UM-Bridge client) call a model over
 HTTP.  The model here, named ``hotspots``, is one realization of the study's config, evaluated exactly as a
-sensitivity run is (:func:`pipeline.sensitivity.evaluate_realization`: the same config, field, batch and
+sensitivity run is (:func:`pipeline.sensitivity.analysis.evaluate_realization`: the same config, field, batch and
 quantities, so the same bits as ``hotspots simulate`` of the same realization):
 
 - **inputs**: two vectors, ``[parameters, normals]``: the values of the ``--parameter`` config key paths (SI; by
   default the inputs of the config's sensitivity block), in order, and the grid.cells standard normals behind
-  the porosity field (pipeline.fields.porosity_from_normals, as subset simulation uses them);
+  the porosity field (pipeline.run.fields.porosity_from_normals, as subset simulation uses them);
 - **config** (the request's JSON object): further config overrides, ``{"key.path": value, ...}``, applied like
   ``-s key.path=value`` before the parameters (``{"grid.cells": 400}`` changes the size of the normals);
 - **outputs**: one vector, the per-realization quantities in the order of :data:`pipeline.config.SOLVER_QUANTITIES`
@@ -31,9 +31,9 @@ import types
 import numpy as np
 import umbridge
 
-from .config import SOLVER_QUANTITIES, ConfigError, config_from_dict
-from .errors import NumericalFailure
-from .sensitivity import RunSpec, evaluate_realization, n_normals, run_spec
+from ..config import SOLVER_QUANTITIES, ConfigError, config_from_dict
+from ..errors import NumericalFailure
+from .analysis import RunSpec, evaluate_realization, n_normals, run_spec
 
 MODEL_NAME = "hotspots"
 LOOPBACK = "127.0.0.1"

@@ -1,4 +1,4 @@
-"""This machine's speed, stored by ``hotspots bench --save`` and read by the cost model (pipeline/cost.py).
+"""This machine's speed, stored by ``hotspots bench --save`` and read by the cost model (pipeline/perf/cost.py).
 
 A machine is named by its CPU: the ``model name`` and the ``flags`` of ``/proc/cpuinfo`` (the instruction
 sets decide which vector code Numba generates) and the number of cores this process may use.  Its figures

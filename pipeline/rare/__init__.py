@@ -1,0 +1,1 @@
+"""Subset simulation: the algorithm (`subset`) and its study on the solver (`study`)."""

@@ -1,0 +1,1 @@
+"""Global sensitivity analysis with SALib (`analysis`) and the UM-Bridge model server (`serve`)."""
