@@ -157,7 +157,7 @@ def _stage_code(stage: str, root: Path) -> tuple[tuple[str, ...], tuple[Path, ..
 
 def code_files(stage: str, root: Path = ROOT) -> list[str]:
     """The repository files (relative paths) whose bytes the stage's hash covers (cli.py: its functions only)."""
-    return [p.relative_to(root).as_posix() for p in _stage_code(stage, Path(root))[1]]
+    return sorted({"pipeline/cli.py", *(p.relative_to(root).as_posix() for p in _stage_code(stage, Path(root))[1])})
 
 
 def code_hash(stage: str, root: Path = ROOT) -> str:

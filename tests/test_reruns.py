@@ -39,8 +39,8 @@ def _copy_repo(dst):
             shutil.copy2(src, dst / name)
 
 
-def _snakemake(repo, work, *extra, extra_env=()):
-    env = dict(os.environ, **extra_env)
+def _snakemake(repo, work, *extra, extra_env=None):
+    env = dict(os.environ, **(extra_env or {}))
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
     if repo != ROOT:
         env["PYTHONPATH"] = str(repo)  # the Snakefile imports this copy of the code
@@ -179,7 +179,7 @@ def test_a_stage_hashes_every_module_its_jobs_import(finished, stage):
 
     hashed = set(code_files(stage))
     for log in STAGE_LOGS[stage]:
-        text = (finished / "logs" / log).read_text()
+        text = (finished / "results" / "tiny" / "logs" / log).read_text()
         names = {m.strip() for m in _IMPORTED.findall(text)}
         ours = {n for n in names if n.split(".")[0] in ("pipeline", "solver")}
         assert "pipeline.config" in ours and len(ours) > 5, log  # the log did list the imports
