@@ -117,7 +117,10 @@ def _load_defaults() -> dict[str, Any]:
 
 
 # Allowed values of the enumerated keys.
+#: every flow model of the contract (physics.md 1): F0, F1 (in the contract, refused by every run), F2
 FLOWS = ("kapila", "kapila_configuration", "finite_rate")
+#: the flows the mesh-convergence study compares (F0 and F2, docs/finite_rate.md; pipeline/convergence.py)
+CONVERGENCE_FLOWS = ("kapila", "finite_rate")
 ORDERS = (1, 2)
 LIMITERS = ("minmod", "vanleer")
 STAR_STATES = ("isentrope", "hugoniot")
@@ -139,6 +142,7 @@ AUDIT_FIELDS = ("alpha_s", "rho", "u", "p_s", "p_g", "rho_s", "rho_g", "total_en
 HOTSPOT_SOURCES = ("configuration", "dissipation")
 DTYPES = ("float32", "float64")
 RARE_METHODS = ("subset",)
+#: the performance functions of subset simulation (physics.md 6.5; pipeline/rare_study.py records both)
 RARE_PERFORMANCES = ("T_ps_max", "front_probe")
 SENSITIVITY_METHODS = ("sobol", "morris")
 #: ``solver``: one realization of the study; ``ishigami`` / ``linear``: analytic test functions of the inputs
@@ -152,83 +156,436 @@ ANALYTIC_QUANTITIES = ("y",)
 #: the quantities whose exceedance P[g > T] it estimates.
 MLMC_QUANTITIES = ("peak_T_ps", "front_probe", "mean_rate_spacetime", "mean_time_above")
 MLMC_EXCEEDANCE = ("peak_T_ps", "front_probe")
-#: Defaults of the keys of an ``mlmc`` block that a study may leave out (the block itself is optional).
-MLMC_DEFAULTS = {"start_levels": 3, "initial_samples": 20, "thresholds": None,
-                 "smoothing": {"width": 20.0, "rate": 1.0}, "chunk_size": 20, "max_rounds": 6, "seed": None}
+#: units of the MLMC quantities (their target RMSEs have the same)
+_MLMC_UNITS = {"peak_T_ps": "K", "front_probe": "K", "mean_rate_spacetime": "s-1", "mean_time_above": "s"}
+SWEEP_MODES = ("product", "zip")
 
-_PHASE_KEYS = ("gamma", "p_inf", "cv", "rho")
-_STATE_KEYS = ("alpha_s", "rho_s", "rho_g", "u", "p")
-_SIDE_KEYS = ("type", "velocity")
+# ----------------------------------------------------------------------------------------------------
+# The key table: one row per key of the contract (design.md section 3, generated from it).
+# ----------------------------------------------------------------------------------------------------
 
-# Every valid key path: a dict is a block, None a leaf.  The single source of truth for unknown-key
+
+class _NoDefault:
+    def __repr__(self) -> str:
+        return "NO_DEFAULT"
+
+
+#: the default of a key that has none (a required key, or one that the type of its block selects)
+NO_DEFAULT: Any = _NoDefault()
+
+
+@dataclass(frozen=True)
+class Within:
+    """Bounds of a key relative to another, already checked key ``key`` (its value ``ref``): ``lo``/``hi`` are
+    multiples of ref (None: no bound), ``text`` the expected text with ``{ref}``, ``{lo}``, ``{hi}``.  An
+    ``interval`` key must contain ref instead.  While ``key`` is invalid, the row's own bounds and text apply."""
+
+    key: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = True
+    hi_open: bool = True
+    text: str = ""
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of the contract: its dotted ``path`` (``*`` stands for any name), ``kind``, SI ``unit`` (CF
+    spelling; "1" for numbers without a unit and for non-numbers), ``default`` (the value in configs/paper.yaml,
+    or for the keys of an optional block the value a study may leave out; :data:`NO_DEFAULT` if none) and
+    ``expected``, the one-line text of its error ``<path>: expected <expected>, got <given>`` (derived from the
+    kind, bounds and choices when not given).
+
+    Kinds: ``block`` (a mapping of the rows below it), ``float``, ``int``, ``bool``, ``choice`` (a string of
+    ``choices``), ``name`` (a string matching ``pattern``), ``floats`` (a non-empty list of floats within the
+    bounds), ``ints`` (a list of at least ``min_len`` integers >= lo, each twice the previous), ``names`` (a
+    non-empty list of distinct ``choices``), ``interval`` (two floats lo < hi strictly within the bounds),
+    ``sweep`` and ``inputs`` (mappings checked by their own functions).
+
+    Modifiers: ``null``: null or absent is allowed (the key is optional; for a block: no such block);
+    ``required_if``: (sibling key, values): required when the sibling has one of the values, else optional
+    (``required_text`` is added to the expected text when required, formatted with the sibling's value);
+    ``words``: strings accepted besides a number; ``within``: bounds relative to another key; ``after``: sibling
+    keys that must be valid for this one to be checked; ``increasing``: a strictly increasing list;
+    ``promote``: a scalar is a one-element list; ``per_item``: one error line per invalid element (else one
+    line for the list); ``rule``: (predicate, expected text) checked after the bounds.  Block rows: ``typed``:
+    a ``type`` key selects the other keys (a file block of another type replaces the default block);
+    ``fill``: ``absent`` (a key left out takes its row's default) or ``absent_or_null`` (so does a null key).
+    """
+
+    path: str
+    kind: str
+    unit: str = "1"
+    default: Any = NO_DEFAULT
+    expected: str = ""
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = True
+    hi_open: bool = True
+    choices: tuple = ()
+    null: bool = False
+    required_if: tuple[str, tuple[str, ...]] | None = None
+    required_text: str = ""
+    words: tuple[str, ...] = ()
+    within: Within | None = None
+    after: tuple[str, ...] = ()
+    increasing: bool = False
+    promote: bool = True
+    per_item: bool = True
+    min_len: int = 1
+    pattern: str = ""
+    rule: tuple[Any, str] | None = None
+    typed: bool = False
+    fill: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.expected and self.kind != "block":  # a block's text names its keys: set below the table
+            object.__setattr__(self, "expected", _expected_text(self))
+
+    @property
+    def name(self) -> str:
+        """The last part of the path (the key in its block)."""
+        return self.path.rsplit(".", 1)[-1]
+
+    @property
+    def parent(self) -> str:
+        return self.path.rsplit(".", 1)[0] if "." in self.path else ""
+
+
+def _expected_text(row: Key) -> str:
+    """The expected text of a row from its kind, bounds and choices (rows with other wording give it)."""
+    if row.kind == "float":
+        return _range_text("a float", row.lo, row.hi, row.lo_open, row.hi_open)
+    if row.kind == "int":
+        if row.choices:
+            return "one of " + ", ".join(str(c) for c in row.choices) + " (an integer)"
+        return _range_text("an integer", row.lo, None, False, True)
+    if row.kind == "choice":
+        return "one of " + ", ".join(repr(c) for c in row.choices)
+    if row.kind == "bool":
+        return "true or false"
+    if row.kind == "floats":
+        text = f"a non-empty list of floats {'>' if row.lo_open else '>='} {_num(row.lo)}"
+        return text + (", strictly increasing" if row.increasing else "")
+    raise ValueError(f"{row.path}: a row of kind {row.kind!r} needs its expected text")
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _range_text(noun: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    if lo is not None and hi is not None:
+        return f"{noun} in {'(' if lo_open else '['}{_num(lo)}, {_num(hi)}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f"{noun} {'>' if lo_open else '>='} {_num(lo)}"
+    if hi is not None:
+        return f"{noun} {'<' if hi_open else '<='} {_num(hi)}"
+    return noun
+
+
+_B, _F, _I = "block", "float", "int"
+_RMSE = "a target RMSE > 0 (or null: not estimated)"
+_STUDY_PATTERN = r"(?!\.+\Z)[A-Za-z0-9_.-]+"  # a directory name, not only dots
+_NAME_PATTERN = r"[A-Za-z_][A-Za-z0-9_.]*"
+
+
+def _phase(side: str, gamma: float, p_inf: float, cv: float, rho: float) -> tuple[Key, ...]:
+    p = f"materials.{side}"
+    return (Key(p, _B),
+            Key(f"{p}.gamma", _F, "1", gamma, lo=1.0),
+            Key(f"{p}.p_inf", _F, "Pa", p_inf, lo=0.0, lo_open=False),
+            Key(f"{p}.cv", _F, "J kg-1 K-1", cv, lo=0.0),
+            Key(f"{p}.rho", _F, "kg m-3", rho, lo=0.0))
+
+
+def _state(side: str) -> tuple[Key, ...]:
+    p = f"initial.{side}"
+    return (Key(p, _B, required_if=("type", ("riemann",))),
+            Key(f"{p}.alpha_s", _F, "1", lo=0.0, hi=1.0),
+            Key(f"{p}.rho_s", _F, "kg m-3", lo=0.0),
+            Key(f"{p}.rho_g", _F, "kg m-3", lo=0.0),
+            Key(f"{p}.u", _F, "m s-1"),
+            Key(f"{p}.p", _F, "Pa", lo=0.0))
+
+
+def _side(side: str, kind: str, velocity: Any) -> tuple[Key, ...]:
+    p = f"boundary.{side}"
+    return (Key(p, _B, typed=True),
+            Key(f"{p}.type", "choice", "1", kind, choices=BOUNDARY_TYPES),
+            Key(f"{p}.velocity", _F, "m s-1", velocity, expected="a float (m/s)",
+                required_if=("type", ("piston",)), required_text=", required for a piston"))
+
+
+#: The key table, in contract order (the order of configs/paper.yaml, of the "valid keys" of an unknown-key
+#: error and of the checks).  The ``convergence`` block belongs to a convergence study file
+#: (pipeline/convergence.py ``load_study``), not to a study config.
+KEYS: tuple[Key, ...] = (
+    Key("study", "name", "1", "paper", pattern=_STUDY_PATTERN,
+        expected="a non-empty name of letters, digits, '_', '.' or '-' (a directory name)"),
+    Key("preset", "name", "1", "paper", pattern=r"(?s).*\S.*", expected="a non-empty string"),
+    Key("model", _B),
+    Key("model.flow", "choice", "1", "kapila", choices=FLOWS),
+    Key("model.order", _I, "1", 2, choices=ORDERS),
+    Key("model.limiter", "choice", "1", "minmod", choices=LIMITERS),
+    Key("model.cfl", _F, "1", 0.5, lo=0.0, hi=1.0, hi_open=False),
+    Key("model.star_state", "choice", "1", "isentrope", choices=STAR_STATES),
+    Key("model.compaction", _B),
+    Key("model.compaction.mu_acc", _F, "1", 0.3, lo=0.0, lo_open=False),
+    Key("model.compaction.tau", _F, "s", None, lo=0.0, null=True),
+    Key("materials", _B),
+    *_phase("solid", 5.5, 3.1139e9, 1212.1, 1903.0),
+    *_phase("gas", 1.4, 0.0, 718.0, 1.1606),
+    Key("configuration_energy", _B),
+    Key("configuration_energy.A", _F, "J kg-1", 3.0e4, lo=0.0, lo_open=False),
+    Key("configuration_energy.m", _F, "1", 1.01, lo=0.0),
+    Key("configuration_energy.n", _F, "1", 1.4, lo=1.0, lo_open=False),
+    Key("configuration_energy.alpha_s0", _F, "1", 0.5, lo=0.0, hi=1.0, lo_open=False),
+    Key("grid", _B),
+    Key("grid.length", _F, "m", 0.016, lo=0.0),
+    Key("grid.cells", _I, "1", 200, lo=4),
+    Key("time", _B),
+    Key("time.t_end", _F, "s", 34.0e-6, lo=0.0),
+    Key("time.output_interval", _F, "s", 0.2e-6, lo=0.0,
+        within=Within("time.t_end", 0.0, 1.0, hi_open=False, text="a float in (0, time.t_end = {ref}]")),
+    Key("initial", _B, typed=True),
+    Key("initial.type", "choice", "1", "uniform", choices=INITIAL_TYPES),
+    Key("initial.alpha_s", _F, "1", 0.8, lo=0.0, hi=1.0, required_if=("type", ("uniform",))),
+    Key("initial.p", _F, "Pa", 1.0e5, lo=0.0, required_if=("type", ("uniform",))),
+    Key("initial.u", _F, "m s-1", 0.0, required_if=("type", ("uniform",))),
+    Key("initial.rho_s", _F, "kg m-3", None, lo=0.0, null=True),
+    Key("initial.rho_g", _F, "kg m-3", None, lo=0.0, null=True),
+    Key("initial.x0", _F, "m", required_if=("type", ("riemann",)),
+        within=Within("grid.length", 0.0, 1.0, text="a float strictly inside (0, grid.length = {ref})")),
+    *_state("left"),
+    *_state("right"),
+    Key("boundary", _B),
+    *_side("left", "piston", 60.0),
+    *_side("right", "wall", NO_DEFAULT),
+    Key("hotspot", _B),
+    Key("hotspot.conductivity", _F, "W m-1 K-1", 0.4538, lo=0.0),
+    Key("hotspot.profile_exponent", _F, "1", 5, lo=1.0, lo_open=False),
+    Key("hotspot.pore_radius", _F, "m", 7.0e-6, lo=0.0, words=("grain",),
+        expected="a float > 0 (m) or 'grain' (one pore per grain of porosity.field.grain_size)"),
+    Key("hotspot.energy_budget", _F, "J kg-1", "auto", lo=0.0, words=("auto",),
+        expected="'auto' or a float > 0 (J/kg)"),
+    Key("hotspot.source", "choice", "1", "configuration", choices=HOTSPOT_SOURCES),
+    Key("hotspot.dissipation_fraction", _F, "1", 1.0, lo=0.0, hi=1.0, lo_open=False, hi_open=False),
+    Key("reaction", _B),
+    Key("reaction.Z", _F, "s-1", 5.0e19, lo=0.0, lo_open=False),
+    Key("reaction.T_activation", _F, "K", 2.65e4, lo=0.0),
+    Key("reaction.prefactor", "choice", "1", "gas_mass_fraction", choices=PREFACTORS),
+    Key("porosity", _B, null=True,
+        expected="a mapping with keys mean, sigma, field, bounds, or null (deterministic run)"),
+    Key("porosity.mean", _F, "1", 0.8, lo=0.0, hi=1.0),
+    Key("porosity.sigma", "floats", "1", [0.01, 0.02, 0.03, 0.04, 0.05], lo=0.0, lo_open=False),
+    Key("porosity.field", _B, typed=True),
+    Key("porosity.field.type", "choice", "1", "white_noise", choices=FIELD_TYPES),
+    Key("porosity.field.correlation_length", _F, "m", lo=0.0, expected="a float > 0 (m)",
+        required_if=("type", ("exponential", "gaussian")), required_text=", required for type {type!r}"),
+    Key("porosity.field.grain_size", _F, "m", lo=0.0, null=True, after=("type", "correlation_length"),
+        expected="a float > 0 (m) or null (a per-cell field)",
+        within=Within("grid.length", 1.0 / MAX_GRAINS, 1.0, lo_open=False, hi_open=False,
+                      text=f"a float in [grid.length/{MAX_GRAINS} = {{lo}}, grid.length = {{ref}}] (m) or null "
+                           "(a per-cell field)")),
+    Key("porosity.bounds", "interval", "1", [0.55, 0.99], lo=0.0, hi=1.0,
+        expected="two floats [lo, hi] with 0 < lo < porosity.mean < hi < 1",
+        within=Within("porosity.mean", text="two floats [lo, hi] with 0 < lo < porosity.mean = {ref} < hi < 1")),
+    Key("monte_carlo", _B),
+    Key("monte_carlo.realizations", _I, "1", 600, lo=1),
+    Key("monte_carlo.chunk_size", _I, "1", 150, lo=1),
+    Key("monte_carlo.seed", _I, "1", 20190624, lo=0),
+    Key("monte_carlo.max_failed_fraction", _F, "1", 0.05, lo=0.0, hi=1.0, lo_open=False, hi_open=False),
+    Key("analysis", _B),
+    Key("analysis.T_ig", "floats", "K", [600.0, 650.0, 700.0, 750.0], lo=0.0, increasing=True),
+    Key("analysis.probe", _B),
+    Key("analysis.probe.x", _F, "m", "auto", words=("auto",), expected="'auto' or a float in [0, grid.length]",
+        within=Within("grid.length", 0.0, 1.0, lo_open=False, hi_open=False,
+                      text="'auto' or a float in [0, grid.length = {ref}]")),
+    Key("analysis.probe.t", _F, "s", 20.2e-6, lo=0.0,
+        within=Within("time.t_end", 0.0, 1.0, hi_open=False, text="a float in (0, time.t_end = {ref}]")),
+    Key("analysis.probe.follow_front", "bool", "1", True),
+    Key("analysis.probe.front_window", _F, "m", 1.6e-4, lo=0.0, lo_open=False),
+    Key("output", _B),
+    Key("output.fields", "names", "1", ["alpha_s", "p", "T_ps", "rate"], choices=OUTPUT_FIELDS,
+        expected="a non-empty list of unique names from " + ", ".join(OUTPUT_FIELDS)),
+    Key("output.dtype", "choice", "1", "float32", choices=DTYPES),
+    Key("output.energy_audit", "bool", "1", False),
+    Key("sweep", "sweep", "1", null=True,
+        expected="a mapping of config key paths to lists of values (and optionally mode: product | zip)"),
+    Key("rare_event", _B, null=True),
+    Key("rare_event.method", "choice", "1", "subset", choices=RARE_METHODS),
+    Key("rare_event.performance", "choice", "1", "T_ps_max", choices=RARE_PERFORMANCES),
+    Key("rare_event.p0", _F, "1", 0.1, lo=0.0, hi=0.5, hi_open=False),
+    Key("rare_event.n_per_level", _I, "1", 1000, lo=2),
+    Key("rare_event.max_levels", _I, "1", 10, lo=1),
+    Key("rare_event.seed", _I, "1", None, lo=0, null=True),
+    Key("rare_event.targets", _B, after=("seed",)),
+    Key("rare_event.targets.T_ig", "floats", "K", [
+        600.0, 625.0, 650.0, 675.0, 700.0, 725.0, 750.0, 775.0, 800.0, 825.0, 850.0, 875.0, 900.0, 925.0, 950.0,
+        975.0, 1000.0, 1100.0, 1200.0, 1300.0, 1400.0, 1500.0, 1600.0, 1700.0, 1800.0, 1900.0, 2000.0, 2250.0,
+        2500.0, 2750.0, 3000.0, 3250.0, 3500.0, 3750.0, 4000.0, 4250.0, 4500.0, 4750.0, 5000.0],
+        lo=0.0, increasing=True),
+    Key("rare_event.targets.p_min", _F, "1", 1.0e-7, lo=0.0, hi=1.0),
+    # global sensitivity analysis (docs/sensitivity.md); absent or null = none; checked after the rest
+    Key("sensitivity", _B, null=True, fill="absent_or_null"),
+    Key("sensitivity.method", "choice", "1", "sobol", choices=SENSITIVITY_METHODS),
+    Key("sensitivity.model", "choice", "1", "solver", choices=SENSITIVITY_MODELS),
+    Key("sensitivity.N", _I, "1", 64, lo=2),
+    Key("sensitivity.seed", _I, "1", None, lo=0, null=True),
+    Key("sensitivity.sigma_index", _I, "1", 0, lo=0),
+    Key("sensitivity.microstructure", "bool", "1", True),
+    Key("sensitivity.quantities", "names", "1", None, null=True, choices=SOLVER_QUANTITIES + ANALYTIC_QUANTITIES,
+        expected="a non-empty list of unique names from the model's quantities, or null for all"),
+    Key("sensitivity.T_ig", _F, "K", None, lo=0.0, null=True),
+    Key("sensitivity.chunk_size", _I, "1", 8, lo=1),
+    Key("sensitivity.confidence", _F, "1", 0.95, lo=0.0, hi=1.0),
+    Key("sensitivity.resamples", _I, "1", 1000, lo=10),
+    Key("sensitivity.tolerance", _F, "1", 0.05, lo=0.0),
+    Key("sensitivity.levels", _I, "1", 4, lo=2, rule=(lambda n: n % 2 == 0, "an even integer >= 2 (Morris grid levels)")),
+    Key("sensitivity.inputs", "inputs", "1", expected="a mapping of config key paths to distributions"),
+    Key("sensitivity.inputs.*", _B),
+    Key("sensitivity.inputs.*.distribution", "choice", "1", choices=DISTRIBUTIONS),
+    Key("sensitivity.inputs.*.bounds", "interval", "SI (the input's)", expected="two floats [lo, hi] with lo < hi (SI)"),
+    Key("sensitivity.inputs.*.mean", _F, "SI (the input's)"),
+    Key("sensitivity.inputs.*.sd", _F, "SI (the input's)", lo=0.0),
+    Key("sensitivity.inputs.*.group", "name", "1", null=True, pattern=_NAME_PATTERN,
+        expected="a name of letters, digits, '_' or '.'"),
+    # multilevel Monte Carlo over grids (pipeline/mlmc.py, mlmc_runs.py); absent or null = none
+    Key("mlmc", _B, null=True, fill="absent"),
+    Key("mlmc.cells", "ints", "1", lo=16, min_len=3, expected="a list of at least 3 integers >= 16, each twice the previous"),
+    Key("mlmc.start_levels", _I, "1", 3, lo=3),
+    Key("mlmc.initial_samples", _I, "1", 20, lo=2),
+    Key("mlmc.thresholds", "floats", "K", None, lo=0.0, increasing=True, null=True),
+    Key("mlmc.chunk_size", _I, "1", 20, lo=1),
+    Key("mlmc.max_rounds", _I, "1", 6, lo=1),
+    Key("mlmc.seed", _I, "1", None, lo=0, null=True),
+    Key("mlmc.quantities", _B, null=True),
+    *(Key(f"mlmc.quantities.{q}", _F, _MLMC_UNITS[q], lo=0.0, null=True, expected=_RMSE) for q in MLMC_QUANTITIES),
+    Key("mlmc.exceedance", _B, null=True),
+    *(Key(f"mlmc.exceedance.{q}", _F, "1", lo=0.0, hi=1.0, null=True,
+          expected="a target RMSE > 0 and < 1 (or null: not estimated)") for q in MLMC_EXCEEDANCE),
+    Key("mlmc.smoothing", _B, fill="absent"),
+    Key("mlmc.smoothing.width", _F, "K", 20.0, lo=0.0, lo_open=False, expected="a float >= 0 (K; 0: the indicator itself)"),
+    Key("mlmc.smoothing.rate", _F, "1", 1.0, lo=0.0, lo_open=False),
+    # the block of a convergence study file (pipeline/convergence.py, docs/finite_rate.md); not a study key
+    Key("convergence", _B, fill="absent"),
+    Key("convergence.cells", "ints", "1", [200, 400, 800, 1600], lo=16,
+        expected="a list of integers >= 16, each twice the previous"),
+    Key("convergence.rate_factors", "floats", "1", [1.0 / 3.0, 1.0, 3.0], lo=0.0, promote=False, per_item=False),
+    Key("convergence.cfl_factor", _F, "1", 0.5, lo=0.0),
+    Key("convergence.mc_cells", "ints", "1", [200, 400, 800], lo=16,
+        expected="a list of integers >= 16, each twice the previous"),
+    Key("convergence.mc_sigma", "floats", "1", [0.01, 0.03], lo=0.0, promote=False, per_item=False),
+    Key("convergence.mc_realizations", _I, "1", 200, lo=1),
+    Key("convergence.front_window", _F, "m", 1.6e-4, lo=0.0),
+    Key("convergence.mc_flows", "names", "1", ["kapila", "finite_rate"], choices=CONVERGENCE_FLOWS, per_item=False,
+        expected="a non-empty list of distinct flows from " + ", ".join(CONVERGENCE_FLOWS)),
+    Key("convergence.deterministic", "bool", "1", True),
+)
+
+#: rows by path; the rows of each block in order
+KEY_ROWS: dict[str, Key] = {row.path: row for row in KEYS}
+_CHILDREN: dict[str, tuple[Key, ...]] = {}
+for _row in KEYS:
+    _CHILDREN.setdefault(_row.parent, ())
+    _CHILDREN[_row.parent] += (_row,)
+    if _row.kind == "block" and not _row.expected:
+        object.__setattr__(_row, "expected", "a mapping with keys " + ", ".join(
+            r.name for r in KEYS if r.parent == _row.path))
+del _row
+#: top-level blocks that are not study keys (the blocks of other files that hold a study)
+_OTHER_FILES = ("convergence",)
+
+
+def _block_defaults(path: str) -> dict[str, Any]:
+    """The defaults of the keys of a block (nested for its sub-blocks), for the keys that have one."""
+    out: dict[str, Any] = {}
+    for row in _CHILDREN.get(path, ()):
+        if row.kind == "block" and row.default is NO_DEFAULT and _CHILDREN.get(row.path):
+            sub = _block_defaults(row.path)
+            if sub:
+                out[row.name] = sub
+        elif row.default is not NO_DEFAULT:
+            out[row.name] = copy.deepcopy(row.default)
+    return out
+
+
+def _schema(path: str) -> dict[str, Any]:
+    return {row.name: (_schema(row.path) if row.kind == "block" else None)
+            for row in _CHILDREN.get(path, ()) if row.name != "*"}
+
+
+# Every valid key path: a dict is a block, None a leaf.  Derived from the table; used for unknown-key
 # detection and for checking override paths.
-_SCHEMA: dict[str, Any] = {
-    "study": None,
-    "preset": None,
-    "model": {**dict.fromkeys(("flow", "order", "limiter", "cfl", "star_state")),
-              "compaction": dict.fromkeys(("mu_acc", "tau"))},
-    "materials": {"solid": dict.fromkeys(_PHASE_KEYS), "gas": dict.fromkeys(_PHASE_KEYS)},
-    "configuration_energy": dict.fromkeys(("A", "m", "n", "alpha_s0")),
-    "grid": dict.fromkeys(("length", "cells")),
-    "time": dict.fromkeys(("t_end", "output_interval")),
-    "initial": {
-        **dict.fromkeys(("type", "alpha_s", "p", "u", "rho_s", "rho_g", "x0")),
-        "left": dict.fromkeys(_STATE_KEYS),
-        "right": dict.fromkeys(_STATE_KEYS),
-    },
-    "boundary": {"left": dict.fromkeys(_SIDE_KEYS), "right": dict.fromkeys(_SIDE_KEYS)},
-    "hotspot": dict.fromkeys(("conductivity", "profile_exponent", "pore_radius", "energy_budget", "source",
-                              "dissipation_fraction")),
-    "reaction": dict.fromkeys(("Z", "T_activation", "prefactor")),
-    "porosity": {
-        "mean": None,
-        "sigma": None,
-        "field": dict.fromkeys(("type", "correlation_length", "grain_size")),
-        "bounds": None,
-    },
-    "monte_carlo": dict.fromkeys(("realizations", "chunk_size", "seed", "max_failed_fraction")),
-    "analysis": {"T_ig": None, "probe": dict.fromkeys(("x", "t", "follow_front", "front_window"))},
-    "output": dict.fromkeys(("fields", "dtype", "energy_audit")),
-    "sweep": None,  # {key.path: [values], mode: product | zip}; checked by _check_sweep
-    "rare_event": {
-        **dict.fromkeys(("method", "performance", "p0", "n_per_level", "max_levels", "seed")),
-        "targets": dict.fromkeys(("T_ig", "p_min")),
-    },
-    # global sensitivity analysis (docs/sensitivity.md); absent or null = none.  ``inputs`` maps config key
-    # paths to distributions and is checked by _check_sensitivity
-    "sensitivity": dict.fromkeys(("method", "model", "N", "seed", "sigma_index", "microstructure", "quantities",
-                                  "T_ig", "chunk_size", "confidence", "resamples", "tolerance", "levels",
-                                  "inputs")),
-    "mlmc": {
-        **dict.fromkeys(("cells", "start_levels", "initial_samples", "thresholds", "chunk_size", "max_rounds",
-                         "seed")),
-        "quantities": dict.fromkeys(MLMC_QUANTITIES),
-        "exceedance": dict.fromkeys(MLMC_EXCEEDANCE),
-        "smoothing": dict.fromkeys(("width", "rate")),
-    },
-}
+_SCHEMA: dict[str, Any] = {k: v for k, v in _schema("").items() if k not in _OTHER_FILES}
+# Blocks whose ``type`` selects which other keys matter: a file block with a different type replaces the
+# default block instead of being merged into it.
+_TYPED_BLOCKS = {tuple(row.path.split(".")) for row in KEYS if row.typed}
 #: Values of the optional keys of a ``sensitivity`` block (the block itself is absent from the defaults).
-SENSITIVITY_DEFAULTS = {"method": "sobol", "model": "solver", "N": 64, "seed": None, "sigma_index": 0,
-                        "microstructure": True, "quantities": None, "T_ig": None, "chunk_size": 8,
-                        "confidence": 0.95, "resamples": 1000, "tolerance": 0.05, "levels": 4}
+SENSITIVITY_DEFAULTS = _block_defaults("sensitivity")
+#: Defaults of the keys of an ``mlmc`` block that a study may leave out (the block itself is optional).
+MLMC_DEFAULTS = _block_defaults("mlmc")
+#: Defaults of the keys of the ``convergence`` block of a convergence study (pipeline/convergence.py).
+CONVERGENCE_DEFAULTS = _block_defaults("convergence")
+
+
+def key_unit(path: str) -> str:
+    """The SI unit (CF spelling) of the key at the dotted ``path``; "1" for keys without one."""
+    row = KEY_ROWS.get(path)
+    return "1" if row is None else row.unit
+
+
 #: Key paths (or their first part) that are not model inputs of a sensitivity study.
 _NOT_INPUTS = {"study": "it names the output directory", "preset": "it is a label",
                "sweep": "a sensitivity study runs one point", "sensitivity": "it describes the study itself",
                "rare_event": "it is another study", "monte_carlo": "the samples are the sensitivity design's",
                "output": "it changes no quantity", "grid.cells": "the microstructure has one normal per cell"}
-
-SWEEP_MODES = ("product", "zip")
 #: Key paths a sweep may not vary: the output directory, and sigma (always the inner sweep).
 _UNSWEEPABLE = {"study": "it names the output directory",
                 "porosity.sigma": "sigma is always the inner sweep; list it in porosity.sigma",
                 "sweep": "a sweep cannot sweep itself",
                 "sensitivity": "a sensitivity study runs one point"}
 
-# Blocks whose ``type`` selects which other keys matter: a file block with a different type replaces the
-# default block instead of being merged into it.
-_TYPED_BLOCKS = {("initial",), ("boundary", "left"), ("boundary", "right"), ("porosity", "field")}
 
-_STUDY_RE = re.compile(r"[A-Za-z0-9_.-]+")
+def _markdown_default(value: Any) -> str:
+    """A default as short YAML text (long lists elided)."""
+    if value is NO_DEFAULT:
+        return ""
+    if isinstance(value, list):
+        items = [_markdown_default(v) for v in value]
+        return "[" + ", ".join(items if len(items) <= 6 else items[:3] + ["...", items[-1]]) + "]"
+    if value is None or isinstance(value, bool):
+        return {None: "null", True: "true", False: "false"}[value]
+    if isinstance(value, float) and value != 0 and not 1e-3 <= abs(value) < 1e6:
+        return f"{value:.6g}"
+    return str(value)
+
+
+def _markdown_expected(row: Key) -> str:
+    text = row.expected
+    if row.within is not None:
+        text = re.sub(r" = \{(ref|lo|hi)\}", "", row.within.text)
+    if row.required_if is not None:
+        sibling, values = row.required_if
+        text += f"; required when {sibling} is " + " or ".join(repr(v) for v in values)
+    if row.null:
+        text += "; null: none"
+    if row.rule is not None:
+        text += f"; {row.rule[1]}"
+    return text
+
+
+def key_table_markdown() -> str:
+    """The key table as a Markdown table (docs/design.md section 3 holds it between ``<!-- keys:begin -->`` and
+    ``<!-- keys:end -->``; tests/test_config.py checks that they are equal)."""
+    lines = ["| key | kind | unit | default | expected |", "| --- | --- | --- | --- | --- |"]
+    for row in KEYS:
+        cells = [f"`{row.path}`", row.kind, row.unit, _markdown_default(row.default), _markdown_expected(row)]
+        cells = [c.replace("|", "\\|") for c in cells]
+        cells[3] = f"`{cells[3]}`" if cells[3] else ""
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -311,20 +668,9 @@ class _Checker:
             hint = "valid keys: " + ", ".join(allowed)
         self.errors.append(f"{_join(path, key)}: unknown key ({hint}){suffix}")
 
-    def block(self, value: Any, path: str, schema: Mapping[str, Any]) -> Mapping | None:
-        """Check that ``value`` is a mapping with only the keys of ``schema``; None if not a mapping."""
-        if not isinstance(value, Mapping):
-            self.err(path, "a mapping with keys " + ", ".join(schema), value)
-            return None
-        for key in value:
-            if not (isinstance(key, str) and key in schema):
-                self.unknown(path, key, schema)
-        return value
-
 
 # ----------------------------------------------------------------------------------------------------
-# Value checks.  Each returns the converted value, or None when the value is missing or invalid (an
-# error is then recorded unless the key is optional and missing/null).
+# The generic check of one key against its row of the table
 # ----------------------------------------------------------------------------------------------------
 
 
@@ -348,20 +694,6 @@ def _as_int(v: Any) -> int | None:
         return None
 
 
-def _num(x: float) -> str:
-    return f"{x:g}"
-
-
-def _range_text(noun: str, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    if lo is not None and hi is not None:
-        return f"{noun} in {'(' if lo_open else '['}{_num(lo)}, {_num(hi)}{')' if hi_open else ']'}"
-    if lo is not None:
-        return f"{noun} {'>' if lo_open else '>='} {_num(lo)}"
-    if hi is not None:
-        return f"{noun} {'<' if hi_open else '<='} {_num(hi)}"
-    return noun
-
-
 def _in_range(x: float, lo, hi, lo_open: bool, hi_open: bool) -> bool:
     if lo is not None and (x <= lo if lo_open else x < lo):
         return False
@@ -370,107 +702,217 @@ def _in_range(x: float, lo, hi, lo_open: bool, hi_open: bool) -> bool:
     return True
 
 
-def _fetch(d: Mapping, key: str, path: str, optional: bool) -> tuple[str, Any]:
-    """(key path, value); the value is _MISSING if absent, or if null and the key is optional."""
-    p = _join(path, key)
-    v = d.get(key, _MISSING)
-    if optional and v is None:
+_BAD = object()  # the value of an invalid key (its error is recorded)
+
+
+def _bounds(row: Key, ctx: Mapping[str, Any]) -> tuple[Any, Any, bool, bool, float | None, str]:
+    """(lo, hi, lo_open, hi_open, ref, expected text) of a row: its own, or relative to ``row.within`` once
+    that key is valid."""
+    w = row.within
+    ref = None if w is None else ctx.get(w.key)
+    if w is None or ref is None or ref is _BAD or isinstance(ref, str) or ctx.get(w.key.rsplit(".", 1)[0]) is _BAD:
+        return row.lo, row.hi, row.lo_open, row.hi_open, None, row.expected
+    if row.kind == "interval":
+        return row.lo, row.hi, row.lo_open, row.hi_open, ref, w.text.format(ref=_num(ref))
+    lo = None if w.lo is None else w.lo * ref
+    hi = None if w.hi is None else w.hi * ref
+    text = w.text.format(ref=_num(ref), lo="" if lo is None else _num(lo), hi="" if hi is None else _num(hi))
+    return lo, hi, w.lo_open, w.hi_open, ref, text
+
+
+def _check_key(ck: _Checker, row: Key, d: Mapping, p: str, ctx: dict[str, Any], fill: str = "") -> Any:
+    """Check the key of ``row`` in the block mapping ``d``, named ``p`` in error lines.
+
+    Returns the converted value (a built block for the blocks of :data:`_BUILD`), None when the key is absent
+    and optional (or not checked, see ``Key.after``), or :data:`_BAD` when invalid (its error recorded).
+    ``ctx`` maps the key paths checked so far to their results (for ``within``, ``required_if`` and ``after``);
+    ``fill`` is the enclosing block's.
+    """
+    v = d.get(row.name, _MISSING)
+    if fill and (v is _MISSING or (v is None and fill == "absent_or_null")):
+        if row.default is not NO_DEFAULT:
+            v = copy.deepcopy(row.default)
+        elif row.kind == "block":
+            v = {}
+        else:
+            v = _MISSING
+    parent = row.parent + "." if row.parent else ""
+    if any(ctx.get(parent + key) is _BAD for key in row.after):
+        ctx[row.path] = None
+        return None
+    required = not row.null
+    suffix = ""
+    if row.required_if is not None:
+        sibling, values = row.required_if
+        value = ctx.get(parent + sibling)
+        required = isinstance(value, str) and value in values
+        if required and row.required_text:
+            suffix = row.required_text.format(**{sibling: value})
+    if not required and v is None:
         v = _MISSING
-    return p, v
-
-
-def _float(ck: _Checker, d: Mapping, key: str, path: str, lo=None, hi=None, *, lo_open=True,
-           hi_open=True, optional=False, what: str | None = None, noun: str = "a float") -> float | None:
-    what = what or _range_text(noun, lo, hi, lo_open, hi_open)
-    p, v = _fetch(d, key, path, optional)
     if v is _MISSING:
-        if not optional:
-            ck.err(p, what, v)
-        return None
-    x = _as_float(v)
-    if x is None or not _in_range(x, lo, hi, lo_open, hi_open):
-        ck.err(p, what, v)
-        return None
-    return x
-
-
-def _int(ck: _Checker, d: Mapping, key: str, path: str, lo: int | None = None,
-         choices: tuple[int, ...] | None = None) -> int | None:
-    if choices is not None:
-        what = "one of " + ", ".join(str(c) for c in choices) + " (an integer)"
+        if required:
+            ck.err(p, _bounds(row, ctx)[5] + suffix, v)
+        ctx[row.path] = _BAD if required else None
+        return ctx[row.path]
+    if row.kind == "block":
+        result = _check_block(ck, row, v, p, ctx)
+    elif row.kind in ("sweep", "inputs"):  # checked by _check_sweep, _check_sensitivity
+        result = v
     else:
-        what = _range_text("an integer", lo, None, False, True)
-    p, v = _fetch(d, key, path, False)
-    x = None if v is _MISSING else _as_int(v)
-    if x is None or (lo is not None and x < lo) or (choices is not None and x not in choices):
+        result = _value(ck, row, p, v, ctx, suffix)
+    ctx[row.path] = result
+    return result
+
+
+def _check_block(ck: _Checker, row: Key, v: Any, p: str, ctx: dict[str, Any], walk: bool = True) -> Any:
+    """A block: a mapping with only the keys of the rows below ``row``; with ``walk``, each of them checked
+    (then the block's rule of :data:`_RULES`, and its dataclass of :data:`_BUILD`).  The values by key, or the
+    built block, or :data:`_BAD`."""
+    if not isinstance(v, Mapping):
+        ck.err(p, row.expected, v)
+        return _BAD
+    children = _CHILDREN.get(row.path, ())
+    names = [c.name for c in children]
+    for key in v:
+        if not (isinstance(key, str) and key in names):
+            ck.unknown(p, key, names)
+    if not walk:
+        return v
+    out: dict[str, Any] = {}
+    rules = _RULES.get(row.path, ())
+    ok = True
+    for child in children:
+        out[child.name] = _check_key(ck, child, v, _join(p, child.name), ctx, row.fill)
+        for anchor, rule in rules:
+            if anchor == child.name:
+                ok = rule(ck, out, v, p) and ok
+    if not ok or any(value is _BAD for value in out.values()):
+        return _BAD
+    build = _BUILD.get(row.path)
+    return out if build is None else build(out)
+
+
+def _value(ck: _Checker, row: Key, p: str, v: Any, ctx: Mapping[str, Any], suffix: str = "") -> Any:
+    """A present, non-null leaf value checked against its row: converted (floats, tuples), or _BAD."""
+    lo, hi, lo_open, hi_open, ref, what = _bounds(row, ctx)
+    what += suffix
+    kind = row.kind
+    if kind == "float":
+        if row.words and isinstance(v, str) and v in row.words:
+            return v
+        x = _as_float(v)
+        ok = x is not None and _in_range(x, lo, hi, lo_open, hi_open)
+    elif kind == "int":
+        x = _as_int(v)
+        ok = x is not None and not (lo is not None and x < lo) and not (row.choices and x not in row.choices)
+    elif kind == "bool":
+        x, ok = v, isinstance(v, bool)
+    elif kind == "choice":
+        if isinstance(v, str) and v in row.choices:
+            return v
+        hint = ""
+        if isinstance(v, str):
+            close = difflib.get_close_matches(v, row.choices, n=1, cutoff=0.6)
+            if close:
+                hint = f" (did you mean {close[0]!r}?)"
+        ck.err(p, what, v, hint)
+        return _BAD
+    elif kind == "name":
+        x, ok = v, isinstance(v, str) and re.fullmatch(row.pattern, v) is not None
+    elif kind == "floats":
+        return _float_list(ck, row, p, v, what, lo, lo_open)
+    elif kind == "ints":
+        ok = (isinstance(v, (list, tuple)) and len(v) >= row.min_len
+              and all(_as_int(c) is not None and c >= lo for c in v) and all(b == 2 * a for a, b in zip(v, v[1:])))
+        x = tuple(int(c) for c in v) if ok else None
+    elif kind == "names":
+        return _name_list(ck, row, p, v, what)
+    elif kind == "interval":
+        x = None
+        if isinstance(v, (list, tuple)) and len(v) == 2:
+            a, b = _as_float(v[0]), _as_float(v[1])
+            if (a is not None and b is not None and (lo is None or a > lo) and a < b and (hi is None or b < hi)
+                    and (ref is None or a < ref < b)):
+                x = (a, b)
+        ok = x is not None
+    else:  # pragma: no cover - every kind of the table is handled above
+        raise ValueError(f"{row.path}: unknown kind {kind!r}")
+    if not ok:
         ck.err(p, what, v)
-        return None
+        return _BAD
+    if row.rule is not None and not row.rule[0](x):
+        ck.err(p, row.rule[1], x)
+        return _BAD
     return x
 
 
-def _choice(ck: _Checker, d: Mapping, key: str, path: str, choices: tuple[str, ...]) -> str | None:
-    what = "one of " + ", ".join(repr(c) for c in choices)
-    p, v = _fetch(d, key, path, False)
-    if isinstance(v, str) and v in choices:
-        return v
-    hint = ""
-    if isinstance(v, str):
-        close = difflib.get_close_matches(v, choices, n=1, cutoff=0.6)
-        if close:
-            hint = f" (did you mean {close[0]!r}?)"
-    ck.err(p, what, v, hint)
-    return None
-
-
-def _bool(ck: _Checker, d: Mapping, key: str, path: str) -> bool | None:
-    p, v = _fetch(d, key, path, False)
-    if isinstance(v, bool):
-        return v
-    ck.err(p, "true or false", v)
-    return None
-
-
-def _float_list(ck: _Checker, d: Mapping, key: str, path: str, lo: float, lo_open: bool,
-                increasing: bool = False) -> tuple[float, ...] | None:
-    """A non-empty list of finite floats >= / > lo; a scalar is promoted to a one-element tuple."""
+def _float_list(ck: _Checker, row: Key, p: str, v: Any, what: str, lo: float, lo_open: bool) -> Any:
+    """A non-empty list of finite floats >= / > lo; with ``promote`` a scalar is a one-element tuple; with
+    ``per_item`` one line per invalid element (at most _MAX_ITEM_ERRORS, then a summary)."""
     elem = _range_text("a float", lo, None, lo_open, True)
-    what = f"a non-empty list of floats {'>' if lo_open else '>='} {_num(lo)}"
-    if increasing:
-        what += ", strictly increasing"
-    p, v = _fetch(d, key, path, False)
-    if v is _MISSING:
-        ck.err(p, what, v)
-        return None
     if isinstance(v, (list, tuple)):
         items = list(v)
-    elif _as_float(v) is not None or isinstance(v, numbers.Real) and not isinstance(v, bool):
+    elif row.promote and (_as_float(v) is not None or isinstance(v, numbers.Real) and not isinstance(v, bool)):
         items = [v]
     else:
         ck.err(p, what, v)
-        return None
+        return _BAD
     if not items:
         ck.err(p, what, v)
-        return None
+        return _BAD
     out: list[float] = []
     bad = 0
     for i, item in enumerate(items):
         x = _as_float(item)
         if x is None or not _in_range(x, lo, None, lo_open, True):
             bad += 1
-            if bad <= _MAX_ITEM_ERRORS:
+            if row.per_item and bad <= _MAX_ITEM_ERRORS:
                 ck.err(f"{p}[{i}]", elem, item)
         else:
             out.append(x)
     if bad:
-        if bad > _MAX_ITEM_ERRORS:
+        if not row.per_item:
+            ck.err(p, what, v)
+        elif bad > _MAX_ITEM_ERRORS:
             ck.err(p, what, v, f" ({bad} invalid elements in all)")
-        return None
-    if increasing and any(b <= a for a, b in zip(out, out[1:])):
+        return _BAD
+    if row.increasing and any(b <= a for a, b in zip(out, out[1:])):
         ck.err(p, what, v)
-        return None
+        return _BAD
     return tuple(out)
 
 
+def _name_list(ck: _Checker, row: Key, p: str, v: Any, what: str) -> Any:
+    """A non-empty list of distinct names from ``row.choices``; with ``per_item`` one line per invalid name
+    (with a suggestion), else one line for the list."""
+    if not (isinstance(v, (list, tuple)) and v):
+        ck.err(p, what, v)
+        return _BAD
+    if not row.per_item:
+        if all(isinstance(x, str) and x in row.choices for x in v) and len(set(v)) == len(v):
+            return tuple(v)
+        ck.err(p, what, v)
+        return _BAD
+    bad = 0
+    for i, name in enumerate(v):
+        if not (isinstance(name, str) and name in row.choices):
+            bad += 1
+            if bad > _MAX_ITEM_ERRORS:
+                continue
+            hint = ""
+            if isinstance(name, str):
+                close = difflib.get_close_matches(name, row.choices, n=1, cutoff=0.6)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+            ck.err(f"{p}[{i}]", "one of " + ", ".join(row.choices), name, hint)
+    if bad > _MAX_ITEM_ERRORS:
+        ck.err(p, what, v, f" ({bad} invalid elements in all)")
+    if bad:
+        return _BAD
+    if len(set(v)) != len(v):
+        ck.err(p, what, v, " (duplicates)")
+        return _BAD
+    return tuple(v)
 # ----------------------------------------------------------------------------------------------------
 # The configuration dataclasses
 # ----------------------------------------------------------------------------------------------------
@@ -1197,441 +1639,221 @@ def _apply_path(ck: _Checker, data: dict, keys: tuple[str, ...], value: Any, suf
 
 
 # ----------------------------------------------------------------------------------------------------
-# Validation: one builder per block
+# Validation: the table pass (every key by its row), then the rules between keys
 # ----------------------------------------------------------------------------------------------------
 
 
-def _check_study(ck: _Checker, d: Mapping) -> tuple[str | None, str | None]:
-    study = d.get("study", _MISSING)
-    ok_study = (isinstance(study, str) and _STUDY_RE.fullmatch(study) is not None
-                and set(study) != {"."})
-    if not ok_study:
-        ck.err("study", "a non-empty name of letters, digits, '_', '.' or '-' (a directory name)", study)
-    preset = d.get("preset", _MISSING)
-    ok_preset = isinstance(preset, str) and preset.strip() != ""
-    if not ok_preset:
-        ck.err("preset", "a non-empty string", preset)
-    return (study if ok_study else None), (preset if ok_preset else None)
+def _build_model(v: Mapping[str, Any]) -> Model:
+    return Model(v["flow"], v["order"], v["limiter"], v["cfl"], v["star_state"], mu_acc=v["compaction"]["mu_acc"],
+                 tau=v["compaction"]["tau"])
 
 
-def _check_model(ck: _Checker, v: Any) -> Model | None:
-    d = ck.block(v, "model", _SCHEMA["model"])
-    if d is None:
-        return None
-    values = (
-        _choice(ck, d, "flow", "model", FLOWS),
-        _int(ck, d, "order", "model", choices=ORDERS),
-        _choice(ck, d, "limiter", "model", LIMITERS),
-        _float(ck, d, "cfl", "model", 0.0, 1.0, hi_open=False),
-        _choice(ck, d, "star_state", "model", STAR_STATES),
-    )
-    mu_acc, tau = DEFAULT_MU_ACC, None
-    comp = d.get("compaction", _MISSING)
-    if comp is not _MISSING:
-        cd = ck.block(comp, "model.compaction", _SCHEMA["model"]["compaction"])
-        if cd is None:
-            return None
-        mu_acc = _float(ck, cd, "mu_acc", "model.compaction", 0.0, lo_open=False)
-        tau = _float(ck, cd, "tau", "model.compaction", 0.0, optional=True)
-        if mu_acc is None:
-            return None
-    return None if None in values else Model(*values, mu_acc=mu_acc, tau=tau)
+def _build_rare_event(v: Mapping[str, Any]) -> RareEvent:
+    return RareEvent(v["method"], v["performance"], v["p0"], v["n_per_level"], v["max_levels"], v["seed"],
+                     v["targets"]["T_ig"], v["targets"]["p_min"])
 
 
-def _check_phase(ck: _Checker, v: Any, path: str) -> Phase | None:
-    d = ck.block(v, path, _SCHEMA["materials"]["solid"])
-    if d is None:
-        return None
-    values = (
-        _float(ck, d, "gamma", path, 1.0),
-        _float(ck, d, "p_inf", path, 0.0, lo_open=False),
-        _float(ck, d, "cv", path, 0.0),
-        _float(ck, d, "rho", path, 0.0),
-    )
-    return None if None in values else Phase(*values)
+def _targets(v: Mapping[str, Any] | None) -> tuple[tuple[str, float], ...]:
+    return tuple((name, x) for name, x in (v or {}).items() if x is not None)
 
 
-def _check_materials(ck: _Checker, v: Any) -> Materials | None:
-    d = ck.block(v, "materials", _SCHEMA["materials"])
-    if d is None:
-        return None
-    solid = _check_phase(ck, d.get("solid", _MISSING), "materials.solid")
-    gas = _check_phase(ck, d.get("gas", _MISSING), "materials.gas")
-    return None if solid is None or gas is None else Materials(solid, gas)
+def _build_mlmc(v: Mapping[str, Any]) -> Mlmc:
+    return Mlmc(v["cells"], v["start_levels"], v["initial_samples"], _targets(v["quantities"]),
+                _targets(v["exceedance"]), v["thresholds"], v["smoothing"]["width"], v["smoothing"]["rate"],
+                v["chunk_size"], v["max_rounds"], v["seed"])
 
 
-def _check_configuration_energy(ck: _Checker, v: Any) -> ConfigurationEnergy | None:
-    path = "configuration_energy"
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    values = (
-        _float(ck, d, "A", path, 0.0, lo_open=False),
-        _float(ck, d, "m", path, 0.0),
-        _float(ck, d, "n", path, 1.0, lo_open=False),
-        _float(ck, d, "alpha_s0", path, 0.0, 1.0, lo_open=False),
-    )
-    return None if None in values else ConfigurationEnergy(*values)
+def _build(cls):
+    return lambda v: cls(**v)
 
 
-def _check_grid(ck: _Checker, v: Any) -> Grid | None:
-    d = ck.block(v, "grid", _SCHEMA["grid"])
-    if d is None:
-        return None
-    length = _float(ck, d, "length", "grid", 0.0)
-    cells = _int(ck, d, "cells", "grid", lo=4)
-    return None if length is None or cells is None else Grid(length, cells)
+#: The dataclass each block is built into (blocks not listed stay mappings of their values).
+_BUILD = {
+    "model": _build_model,
+    "materials.solid": _build(Phase),
+    "materials.gas": _build(Phase),
+    "materials": _build(Materials),
+    "configuration_energy": _build(ConfigurationEnergy),
+    "grid": _build(Grid),
+    "time": _build(Time),
+    "initial.left": _build(State),
+    "initial.right": _build(State),
+    "initial": _build(Initial),
+    "boundary.left": _build(Side),
+    "boundary.right": _build(Side),
+    "boundary": _build(Boundary),
+    "hotspot": _build(Hotspot),
+    "reaction": _build(Reaction),
+    "porosity.field": _build(Field),
+    "porosity": _build(Porosity),
+    "monte_carlo": _build(MonteCarlo),
+    "analysis.probe": _build(Probe),
+    "analysis": _build(Analysis),
+    "output": _build(Output),
+    "rare_event": _build_rare_event,
+    "mlmc": _build_mlmc,
+}
 
 
-def _check_time(ck: _Checker, v: Any) -> Time | None:
-    d = ck.block(v, "time", _SCHEMA["time"])
-    if d is None:
-        return None
-    t_end = _float(ck, d, "t_end", "time", 0.0)
-    if t_end is None:
-        interval = _float(ck, d, "output_interval", "time", 0.0)
-    else:
-        interval = _float(ck, d, "output_interval", "time", 0.0, t_end, hi_open=False,
-                          what=f"a float in (0, time.t_end = {_num(t_end)}]")
-    return None if t_end is None or interval is None else Time(t_end, interval)
+def _field_rule(ck: _Checker, v: Mapping[str, Any], raw: Mapping, p: str) -> bool:
+    """A Gaussian field's grain resolves its covariance: grain_size >= correlation_length / ratio."""
+    corr, grain = v["correlation_length"], v["grain_size"]
+    if (v["type"] == "gaussian" and _valid(corr) and _valid(grain)
+            and corr > GAUSSIAN_MAX_LENGTH_RATIO * grain):
+        ck.err(f"{p}.grain_size", f"a float >= correlation_length/{_num(GAUSSIAN_MAX_LENGTH_RATIO)} = "
+               f"{_num(corr / GAUSSIAN_MAX_LENGTH_RATIO)} (m) for type 'gaussian'", raw.get("grain_size"))
+        return False
+    return True
 
 
-def _check_state(ck: _Checker, v: Any, path: str, optional: bool) -> State | None | object:
-    """A Riemann state; None if invalid, _MISSING if optional and absent/null."""
-    if optional and (v is _MISSING or v is None):
-        return _MISSING
-    d = ck.block(v, path, _SCHEMA["initial"]["left"])
-    if d is None:
-        return None
-    values = (
-        _float(ck, d, "alpha_s", path, 0.0, 1.0),
-        _float(ck, d, "rho_s", path, 0.0),
-        _float(ck, d, "rho_g", path, 0.0),
-        _float(ck, d, "u", path),
-        _float(ck, d, "p", path, 0.0),
-    )
-    return None if None in values else State(*values)
+def _rare_event_rule(ck: _Checker, v: Mapping[str, Any], raw: Mapping, p: str) -> bool:
+    """p0 n_per_level chains of 1/p0 states: p0 n must be a positive integer dividing n (physics.md 6.5)."""
+    p0, n = v["p0"], v["n_per_level"]
+    if not (_valid(p0) and _valid(n)) or v["seed"] is _BAD:
+        return True
+    n_c = p0 * n
+    if abs(n_c - round(n_c)) > 1e-9 or round(n_c) < 1 or n % round(n_c):
+        ck.err(f"{p}.n_per_level", f"an integer n with p0 n a positive integer dividing n (rare_event.p0 = {_num(p0)})",
+               raw.get("n_per_level"))
+        return False
+    return True
 
 
-def _check_initial(ck: _Checker, v: Any, length: float | None) -> Initial | None:
-    path = "initial"
-    d = ck.block(v, path, _SCHEMA["initial"])
-    if d is None:
-        return None
-    kind = _choice(ck, d, "type", path, INITIAL_TYPES)
-    uniform_optional = kind != "uniform"
-    riemann_optional = kind != "riemann"
-    ok = kind is not None
+def _start_levels_rule(ck: _Checker, v: Mapping[str, Any], raw: Mapping, p: str) -> bool:
+    """start_levels within the levels of cells."""
+    cells, start = v["cells"], v["start_levels"]
+    if _valid(cells) and _valid(start) and start > len(cells):
+        ck.err(f"{p}.start_levels", f"an integer in 3..{len(cells)} (the levels of mlmc.cells)", start)
+        return False
+    return True
 
-    def opt_float(key, lo=None, hi=None, optional=True):
-        nonlocal ok
-        given = d.get(key) is not None
-        x = _float(ck, d, key, path, lo, hi, optional=optional)
-        if x is None and (given or not optional):
-            ok = False
-        return x
 
-    alpha_s = opt_float("alpha_s", 0.0, 1.0, uniform_optional)
-    p = opt_float("p", 0.0, None, uniform_optional)
-    u = opt_float("u", None, None, uniform_optional)
-    rho_s = opt_float("rho_s", 0.0)
-    rho_g = opt_float("rho_g", 0.0)
-
-    if length is not None:
-        x0 = _float(ck, d, "x0", path, 0.0, length, optional=riemann_optional,
-                    what=f"a float strictly inside (0, grid.length = {_num(length)})")
-    else:
-        x0 = _float(ck, d, "x0", path, optional=riemann_optional)
-    if x0 is None and (d.get("x0") is not None or not riemann_optional):
+def _targets_rule(ck: _Checker, v: Mapping[str, Any], raw: Mapping, p: str) -> bool:
+    """At least one target RMSE (once both maps are valid)."""
+    ok = True
+    maps_ok = v["quantities"] is not _BAD and v["exceedance"] is not _BAD and not any(
+        e.startswith((f"{p}.quantities", f"{p}.exceedance")) for e in ck.errors)
+    if maps_ok and not _targets(v["quantities"]) and not _targets(v["exceedance"]):
+        ck.err(f"{p}.quantities", "at least one target RMSE in mlmc.quantities or mlmc.exceedance",
+               raw.get("quantities", _MISSING))
         ok = False
+    return ok
 
-    states = []
-    for side in ("left", "right"):
-        s = _check_state(ck, d.get(side, _MISSING), f"{path}.{side}", riemann_optional)
-        if s is None:
-            ok = False
-        states.append(None if s is _MISSING else s)
-    if not ok:
+
+#: Rules between the keys of one block, on the values that are valid so far; True if they hold.  Each runs
+#: right after the key it names (its anchor).
+_RULES = {"porosity.field": (("grain_size", _field_rule),), "rare_event": (("seed", _rare_event_rule),),
+          "mlmc": (("start_levels", _start_levels_rule), ("exceedance", _targets_rule))}
+
+
+def _valid(x: Any) -> bool:
+    return x is not None and x is not _BAD
+
+
+def _validate(ck: _Checker, d: Mapping) -> Config | None:
+    for key in d:
+        if not (isinstance(key, str) and key in _SCHEMA):
+            ck.unknown("", key, _SCHEMA)
+    ctx: dict[str, Any] = {}
+    parts: dict[str, Any] = {}
+    for row in _CHILDREN[""]:
+        if row.name in _OTHER_FILES or row.kind == "sweep" or row.name == "sensitivity":
+            continue  # the sweep and the sensitivity block are checked on the valid config below
+        parts[row.name] = _check_key(ck, row, d, row.name, ctx)
+    model, hotspot, output, porosity = parts["model"], parts["hotspot"], parts["output"], parts["porosity"]
+    if _valid(hotspot) and _valid(model) and hotspot.source == "dissipation" and model.flow != "finite_rate":
+        ck.err("hotspot.source", "'configuration' unless model.flow is 'finite_rate' (the dissipation route takes "
+               "the heat from the finite-rate relaxation, docs/energy.md)", hotspot.source)
+    if _valid(hotspot) and _valid(output) and hotspot.source == "dissipation" and not output.energy_audit:
+        ck.err("output.energy_audit", "true when hotspot.source is 'dissipation' (its energy budget is the audit, "
+               "docs/energy.md)", output.energy_audit)
+    per_cell = porosity is not _BAD and (porosity is None or porosity.field.grain_size is None)
+    if _valid(hotspot) and hotspot.pore_radius == "grain" and per_cell:
+        ck.err("hotspot.pore_radius", "a float > 0 (m), or 'grain' with a physical bed (porosity.field.grain_size "
+               "set)", "grain")
+    if _valid(parts["mlmc"]) and per_cell:
+        ck.err("mlmc", "a study with a physical bed (porosity.field.grain_size set): the levels need the same bed "
+               "on every grid, and a per-cell field changes with the grid", "a per-cell field" if porosity is not None
+               else "porosity: null")
+    if ck.errors:
         return None
-    return Initial(kind, alpha_s, p, u, rho_s, rho_g, x0, states[0], states[1])
-
-
-def _check_side(ck: _Checker, v: Any, path: str) -> Side | None:
-    d = ck.block(v, path, _SCHEMA["boundary"]["left"])
-    if d is None:
-        return None
-    kind = _choice(ck, d, "type", path, BOUNDARY_TYPES)
-    optional = kind != "piston"
-    velocity = _float(ck, d, "velocity", path, optional=optional,
-                      what="a float (m/s)" + ("" if optional else ", required for a piston"))
-    if kind is None or (velocity is None and (not optional or d.get("velocity") is not None)):
-        return None
-    return Side(kind, velocity)
-
-
-def _check_boundary(ck: _Checker, v: Any) -> Boundary | None:
-    d = ck.block(v, "boundary", _SCHEMA["boundary"])
-    if d is None:
-        return None
-    left = _check_side(ck, d.get("left", _MISSING), "boundary.left")
-    right = _check_side(ck, d.get("right", _MISSING), "boundary.right")
-    return None if left is None or right is None else Boundary(left, right)
-
-
-def _check_hotspot(ck: _Checker, v: Any) -> Hotspot | None:
-    path = "hotspot"
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    conductivity = _float(ck, d, "conductivity", path, 0.0)
-    exponent = _float(ck, d, "profile_exponent", path, 1.0, lo_open=False)
-    if d.get("pore_radius") == "grain":
-        radius: str | float | None = "grain"
-    else:
-        radius = _float(ck, d, "pore_radius", path, 0.0,
-                        what="a float > 0 (m) or 'grain' (one pore per grain of porosity.field.grain_size)")
-    raw = d.get("energy_budget", _MISSING)
-    budget: str | float | None
-    if isinstance(raw, str) and raw == "auto":
-        budget = "auto"
-    else:
-        budget = _as_float(raw)
-        if budget is None or budget <= 0:
-            ck.err("hotspot.energy_budget", "'auto' or a float > 0 (J/kg)", raw)
-            budget = None
-    source = _choice(ck, d, "source", path, HOTSPOT_SOURCES)
-    fraction = _float(ck, d, "dissipation_fraction", path, 0.0, 1.0, lo_open=False, hi_open=False)
-    values = (conductivity, exponent, radius, budget, source, fraction)
-    return None if None in values else Hotspot(*values)
-
-
-def _check_reaction(ck: _Checker, v: Any) -> Reaction | None:
-    path = "reaction"
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    values = (
-        _float(ck, d, "Z", path, 0.0, lo_open=False),
-        _float(ck, d, "T_activation", path, 0.0),
-        _choice(ck, d, "prefactor", path, PREFACTORS),
-    )
-    return None if None in values else Reaction(*values)
-
-
-def _check_field(ck: _Checker, v: Any, length: float | None) -> Field | None:
-    path = "porosity.field"
-    d = ck.block(v, path, _SCHEMA["porosity"]["field"])
-    if d is None:
-        return None
-    kind = _choice(ck, d, "type", path, FIELD_TYPES)
-    optional = kind == "white_noise" or kind is None
-    what = "a float > 0 (m)" + ("" if optional else f", required for type {kind!r}")
-    corr = _float(ck, d, "correlation_length", path, 0.0, optional=optional, what=what)
-    if kind is None or (corr is None and (not optional or d.get("correlation_length") is not None)):
-        return None
-    grain = None
-    if d.get("grain_size") is not None:
-        if length is None:
-            grain = _float(ck, d, "grain_size", path, 0.0, what="a float > 0 (m) or null (a per-cell field)")
-        else:
-            lo = length / MAX_GRAINS
-            grain = _float(ck, d, "grain_size", path, lo, length, lo_open=False, hi_open=False,
-                           what=f"a float in [grid.length/{MAX_GRAINS} = {_num(lo)}, grid.length = {_num(length)}] "
-                                "(m) or null (a per-cell field)")
-        if grain is None:
+    sweep = None
+    if d.get("sweep") is not None:
+        sweep = _check_sweep(ck, d)
+        if sweep is None:
             return None
-        if kind == "gaussian" and corr is not None and corr > GAUSSIAN_MAX_LENGTH_RATIO * grain:
-            ck.err(f"{path}.grain_size", f"a float >= correlation_length/{_num(GAUSSIAN_MAX_LENGTH_RATIO)} = "
-                   f"{_num(corr / GAUSSIAN_MAX_LENGTH_RATIO)} (m) for type 'gaussian'", d.get("grain_size"))
+    if any(part is _BAD for part in parts.values()):  # pragma: no cover - every invalid key records an error
+        ck.errors.append("<config>: expected a valid configuration, got an invalid block")
+        return None
+    cfg = Config(**parts, sweep=sweep)
+    if d.get("sensitivity") is not None:
+        sensitivity = _check_sensitivity(ck, d, cfg)
+        if sensitivity is None:
             return None
-    return Field(kind, corr, grain)
+        cfg = dataclasses.replace(cfg, sensitivity=sensitivity)
+    return cfg
 
 
-def _check_porosity(ck: _Checker, v: Any, length: float | None = None) -> Porosity | None | object:
-    """Porosity, or _MISSING for a deterministic run (null), or None if invalid."""
-    path = "porosity"
-    if v is None:
-        return _MISSING
-    if not isinstance(v, Mapping):
-        ck.err(path, "a mapping with keys mean, sigma, field, bounds, or null (deterministic run)", v)
-        return None
-    d = ck.block(v, path, _SCHEMA[path])
-    mean = _float(ck, d, "mean", path, 0.0, 1.0)
-    sigma = _float_list(ck, d, "sigma", path, 0.0, lo_open=False)
-    field = _check_field(ck, d.get("field", _MISSING), length)
-    raw = d.get("bounds", _MISSING)
-    mean_text = "porosity.mean" if mean is None else f"porosity.mean = {_num(mean)}"
-    what = f"two floats [lo, hi] with 0 < lo < {mean_text} < hi < 1"
-    bounds = None
-    if isinstance(raw, (list, tuple)) and len(raw) == 2:
-        lo, hi = _as_float(raw[0]), _as_float(raw[1])
-        if lo is not None and hi is not None and 0.0 < lo < hi < 1.0 and (
-                mean is None or lo < mean < hi):
-            bounds = (lo, hi)
-    if bounds is None:
-        ck.err("porosity.bounds", what, raw)
-    values = (mean, sigma, field, bounds)
-    return None if None in values else Porosity(*values)
-
-
-def _check_monte_carlo(ck: _Checker, v: Any) -> MonteCarlo | None:
-    path = "monte_carlo"
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    values = (
-        _int(ck, d, "realizations", path, lo=1),
-        _int(ck, d, "chunk_size", path, lo=1),
-        _int(ck, d, "seed", path, lo=0),
-        _float(ck, d, "max_failed_fraction", path, 0.0, 1.0, lo_open=False, hi_open=False),
-    )
-    return None if None in values else MonteCarlo(*values)
-
-
-def _check_analysis(ck: _Checker, v: Any, length: float | None, t_end: float | None) -> Analysis | None:
-    path = "analysis"
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    t_ig = _float_list(ck, d, "T_ig", path, 0.0, lo_open=True, increasing=True)
-    ppath = "analysis.probe"
-    pd = ck.block(d.get("probe", _MISSING), ppath, _SCHEMA[path]["probe"])
-    probe = None
-    if pd is not None:
-        raw_x = pd.get("x", _MISSING)
-        if isinstance(raw_x, str) and raw_x == "auto":
-            x: str | float | None = "auto"
-        else:
-            x = _as_float(raw_x)
-            if x is None or (length is not None and not 0.0 <= x <= length):
-                what = "'auto' or a float in [0, " + (
-                    "grid.length]" if length is None else f"grid.length = {_num(length)}]")
-                ck.err("analysis.probe.x", what, raw_x)
-                x = None
-        if t_end is None:
-            t = _float(ck, pd, "t", ppath, 0.0)
-        else:
-            t = _float(ck, pd, "t", ppath, 0.0, t_end, hi_open=False,
-                       what=f"a float in (0, time.t_end = {_num(t_end)}]")
-        follow = _bool(ck, pd, "follow_front", ppath)
-        window = _float(ck, pd, "front_window", ppath, 0.0, lo_open=False)
-        if None not in (x, t, follow, window):
-            probe = Probe(x, t, follow, window)
-    return None if t_ig is None or probe is None else Analysis(t_ig, probe)
-
-
-def _check_output(ck: _Checker, v: Any) -> Output | None:
-    path = "output"
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    raw = d.get("fields", _MISSING)
-    what = "a non-empty list of unique names from " + ", ".join(OUTPUT_FIELDS)
-    fields = None
-    if isinstance(raw, (list, tuple)) and raw:
-        bad = 0
-        for i, name in enumerate(raw):
-            if not (isinstance(name, str) and name in OUTPUT_FIELDS):
-                bad += 1
-                if bad > _MAX_ITEM_ERRORS:
-                    continue
-                hint = ""
-                if isinstance(name, str):
-                    close = difflib.get_close_matches(name, OUTPUT_FIELDS, n=1, cutoff=0.6)
-                    hint = f" (did you mean {close[0]!r}?)" if close else ""
-                ck.err(f"output.fields[{i}]", "one of " + ", ".join(OUTPUT_FIELDS), name, hint)
-        if bad > _MAX_ITEM_ERRORS:
-            ck.err("output.fields", what, raw, f" ({bad} invalid elements in all)")
-        if not bad:
-            if len(set(raw)) != len(raw):
-                ck.err("output.fields", what, raw, " (duplicates)")
-            else:
-                fields = tuple(raw)
-    else:
-        ck.err("output.fields", what, raw)
-    dtype = _choice(ck, d, "dtype", path, DTYPES)
-    audit = _bool(ck, d, "energy_audit", path)
-    return None if fields is None or dtype is None or audit is None else Output(fields, dtype, audit)
-
-
-def _check_rare_event(ck: _Checker, v: Any) -> RareEvent | None | object:
-    """RareEvent, or _MISSING when null (no rare-event study), or None if invalid."""
-    path = "rare_event"
-    if v is None:
-        return _MISSING
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    method = _choice(ck, d, "method", path, RARE_METHODS)
-    performance = _choice(ck, d, "performance", path, RARE_PERFORMANCES)
-    p0 = _float(ck, d, "p0", path, 0.0, 0.5, hi_open=False)
-    n = _int(ck, d, "n_per_level", path, lo=2)
-    max_levels = _int(ck, d, "max_levels", path, lo=1)
-    seed = None
-    if d.get("seed") is not None:
-        seed = _int(ck, d, "seed", path, lo=0)
-        if seed is None:
-            return None
-    if p0 is not None and n is not None:
-        n_c = p0 * n
-        if abs(n_c - round(n_c)) > 1e-9 or round(n_c) < 1 or n % round(n_c):
-            ck.err("rare_event.n_per_level", f"an integer n with p0 n a positive integer dividing n "
-                   f"(rare_event.p0 = {_num(p0)})", d.get("n_per_level"))
-            n = None
-    tpath = "rare_event.targets"
-    td = ck.block(d.get("targets", _MISSING), tpath, _SCHEMA[path]["targets"])
-    t_ig = p_min = None
-    if td is not None:
-        t_ig = _float_list(ck, td, "T_ig", tpath, 0.0, lo_open=True, increasing=True)
-        p_min = _float(ck, td, "p_min", tpath, 0.0, 1.0)
-    values = (method, performance, p0, n, max_levels, t_ig, p_min)
-    if None in values:
-        return None
-    return RareEvent(method, performance, p0, n, max_levels, seed, t_ig, p_min)
-
-
-_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_.]*")
+def convergence_block(block: Any, study: Mapping) -> dict[str, Any]:
+    """The ``convergence:`` block of a convergence study file (pipeline/convergence.py, docs/finite_rate.md)
+    checked against the table's ``convergence`` rows, with the defaults of the keys it leaves out (the values
+    as given); ``study`` is the rest of the file.  Raises :class:`ConfigError` listing every problem."""
+    ck = _Checker()
+    row = KEY_ROWS["convergence"]
+    values = _check_key(ck, row, {"convergence": block}, "convergence", {})
+    grid = study.get("grid", {}).get("cells") if isinstance(study.get("grid"), dict) else None
+    por = study.get("porosity")
+    field = por.get("field") if isinstance(por, dict) else None
+    per_cell = not (isinstance(field, dict) and field.get("grain_size") is not None)
+    mc_cells = values["mc_cells"] if isinstance(values, dict) else None
+    if per_cell and isinstance(grid, int) and mc_cells is not None:
+        bad = [n for n in mc_cells if n % grid]
+        if bad:
+            ck.err("convergence.mc_cells", f"multiples of grid.cells = {grid} (the beds are sampled on that grid and "
+                   "injected piecewise-constant)", bad)
+    if ck.errors:
+        raise ConfigError(ck.errors)
+    return {**copy.deepcopy(CONVERGENCE_DEFAULTS), **block}
+_NAME_RE = re.compile(_NAME_PATTERN)
 #: how far into the tails of a normal input its values are checked against the key's range (standard deviations)
 NORMAL_CHECK_SDS = 6.0
 
 
+def _input_key(ck: _Checker, key: str, d: Mapping, path: str, row: Key | None = None) -> Any:
+    """One key of a sensitivity input (rows ``sensitivity.inputs.*.<key>``): its value, None or _BAD."""
+    return _check_key(ck, row or KEY_ROWS[f"sensitivity.inputs.*.{key}"], d, f"{path}.{key}", {})
+
+
 def _check_distribution(ck: _Checker, v: Any, path: str) -> SensitivityInput | None:
-    d = ck.block(v, path, ("distribution", "bounds", "mean", "sd", "group"))
-    if d is None:
+    """One input's distribution: the keys its kind needs (bounds; mean and sd), no others."""
+    d = _check_block(ck, KEY_ROWS["sensitivity.inputs.*"], v, path, {}, walk=False)
+    if d is _BAD:
         return None
-    kind = _choice(ck, d, "distribution", path, DISTRIBUTIONS)
-    if kind is None:
+    kind = _input_key(ck, "distribution", d, path)
+    if kind is _BAD:
         return None
     bounds = mean = sd = None
     ok = True
     if kind in ("uniform", "log_uniform", "truncated_normal"):
-        raw = d.get("bounds", _MISSING)
-        positive = kind == "log_uniform"
-        what = f"two floats [lo, hi] with {'0 < ' if positive else ''}lo < hi (SI)"
-        if isinstance(raw, (list, tuple)) and len(raw) == 2:
-            lo, hi = _as_float(raw[0]), _as_float(raw[1])
-            if lo is not None and hi is not None and lo < hi and (lo > 0 or not positive):
-                bounds = (lo, hi)
-        if bounds is None:
-            ck.err(f"{path}.bounds", what, raw)
-            ok = False
+        row = KEY_ROWS["sensitivity.inputs.*.bounds"]
+        if kind == "log_uniform":
+            row = dataclasses.replace(row, lo=0.0, expected="two floats [lo, hi] with 0 < lo < hi (SI)")
+        bounds = _input_key(ck, "bounds", d, path, row)
+        ok = bounds is not _BAD
     elif d.get("bounds") is not None:
         ck.err(f"{path}.bounds", f"no bounds for distribution {kind!r} (use truncated_normal)", d["bounds"])
         ok = False
     if kind in ("normal", "truncated_normal"):
-        mean = _float(ck, d, "mean", path)
-        sd = _float(ck, d, "sd", path, 0.0)
-        ok = ok and mean is not None and sd is not None
+        mean = _input_key(ck, "mean", d, path)
+        sd = _input_key(ck, "sd", d, path)
+        ok = ok and mean is not _BAD and sd is not _BAD
     else:
         for key in ("mean", "sd"):
             if d.get(key) is not None:
                 ck.err(f"{path}.{key}", f"no {key} for distribution {kind!r}", d[key])
                 ok = False
-    group = d.get("group")
-    if group is not None and not (isinstance(group, str) and _NAME_RE.fullmatch(group)):
-        ck.err(f"{path}.group", "a name of letters, digits, '_' or '.'", group)
-        ok = False
-    return SensitivityInput(kind, bounds, mean, sd, group) if ok else None
+    group = _input_key(ck, "group", d, path)
+    return SensitivityInput(kind, bounds, mean, sd, group) if ok and group is not _BAD else None
 
 
 def _support_ends(spec: SensitivityInput) -> tuple[float, float]:
@@ -1645,52 +1867,49 @@ def _check_sensitivity(ck: _Checker, d: Mapping, cfg: Config) -> Sensitivity | N
     of an input's range must be a valid value of its config key), the quantities and the microstructure."""
     path = "sensitivity"
     raw = d["sensitivity"]
-    if ck.block(raw, path, _SCHEMA[path]) is None:
+    block = KEY_ROWS[path]
+    if _check_block(ck, block, raw, path, {}, walk=False) is _BAD:
         return None
     if ck.errors:
         return None
     if d.get("sweep") is not None:
         ck.errors.append("sensitivity: expected a study without a sweep block (a sensitivity study runs one point)")
         return None
-    b = {**SENSITIVITY_DEFAULTS, **{k: v for k, v in raw.items() if v is not None or k in ("seed", "quantities",
-                                                                                       "T_ig")}}
-    method = _choice(ck, b, "method", path, SENSITIVITY_METHODS)
-    model = _choice(ck, b, "model", path, SENSITIVITY_MODELS)
-    n = _int(ck, b, "N", path, lo=2)
+    ctx: dict[str, Any] = {}
+
+    def key(name: str) -> Any:
+        value = _check_key(ck, KEY_ROWS[f"{path}.{name}"], raw, f"{path}.{name}", ctx, block.fill)
+        return None if value is _BAD else value
+
+    method = key("method")
+    model = key("model")
+    n = key("N")
     if n is not None and method == "sobol" and (n < 4 or n & (n - 1)):
         ck.err("sensitivity.N", "a power of 2 >= 4 for method 'sobol' (base samples of the Sobol' sequence)", n)
         n = None
-    seed = None if b.get("seed") is None else _int(ck, b, "seed", path, lo=0)
-    sigma_index = _int(ck, b, "sigma_index", path, lo=0)
-    micro = _bool(ck, b, "microstructure", path)
-    chunk = _int(ck, b, "chunk_size", path, lo=1)
-    conf = _float(ck, b, "confidence", path, 0.0, 1.0)
-    resamples = _int(ck, b, "resamples", path, lo=10)
-    tol = _float(ck, b, "tolerance", path, 0.0)
-    levels = _int(ck, b, "levels", path, lo=2)
-    if levels is not None and levels % 2:
-        ck.err("sensitivity.levels", "an even integer >= 2 (Morris grid levels)", levels)
-        levels = None
+    seed = key("seed")
+    sigma_index = key("sigma_index")
+    micro = key("microstructure")
+    chunk = key("chunk_size")
+    conf = key("confidence")
+    resamples = key("resamples")
+    tol = key("tolerance")
+    levels = key("levels")
     if ck.errors:
         return None
     solver = model == "solver"
     names = SOLVER_QUANTITIES if solver else ANALYTIC_QUANTITIES
-    quantities = None
-    if b.get("quantities") is not None:
-        q = b["quantities"]
-        if not (isinstance(q, (list, tuple)) and q and all(isinstance(x, str) and x in names for x in q)
-                and len(set(q)) == len(q)):
-            ck.err("sensitivity.quantities", f"a non-empty list of unique names from {', '.join(names)} "
-                   f"(model {model!r}), or null for all", q)
-            return None
-        quantities = tuple(q)
-    t_ig = None
-    if b.get("T_ig") is not None:
-        t_ig = _float(ck, b, "T_ig", path, 0.0)
-        if t_ig is not None and t_ig not in cfg.analysis.T_ig:
-            ck.err("sensitivity.T_ig", f"one of analysis.T_ig = {list(cfg.analysis.T_ig)} (K), or null for the first",
-                   b["T_ig"])
-            return None
+    row = dataclasses.replace(KEY_ROWS["sensitivity.quantities"], choices=names, per_item=False,
+                              expected=f"a non-empty list of unique names from {', '.join(names)} (model {model!r}), "
+                                       "or null for all")
+    quantities = _check_key(ck, row, raw, "sensitivity.quantities", ctx, block.fill)
+    if quantities is _BAD:
+        return None
+    t_ig = key("T_ig")
+    if t_ig is not None and t_ig not in cfg.analysis.T_ig:
+        ck.err("sensitivity.T_ig", f"one of analysis.T_ig = {list(cfg.analysis.T_ig)} (K), or null for the first",
+               raw["T_ig"])
+        return None
     if solver and cfg.porosity is None:
         ck.errors.append("sensitivity: expected a porosity block with model 'solver' (the microstructure input and "
                          "the front level need it), got porosity: null")
@@ -1699,8 +1918,9 @@ def _check_sensitivity(ck: _Checker, d: Mapping, cfg: Config) -> Sensitivity | N
         ck.err("sensitivity.sigma_index", f"an index into porosity.sigma (0..{len(cfg.porosity.sigma) - 1})",
                sigma_index)
         return None
-    raw_inputs = b.get("inputs", _MISSING)
+    raw_inputs = raw.get("inputs")
     if not isinstance(raw_inputs, Mapping):
+        raw_inputs = _MISSING if raw_inputs is None else raw_inputs
         what = "config key paths" if solver else "input names"
         ck.err("sensitivity.inputs", f"a mapping of {what} to distributions", raw_inputs)
         return None
@@ -1752,133 +1972,6 @@ def _check_sensitivity(ck: _Checker, d: Mapping, cfg: Config) -> Sensitivity | N
         return None
     return Sensitivity(method, model, n, seed, sigma_index, micro, quantities, t_ig, chunk, conf, resamples, tol,
                        levels, tuple(inputs))
-
-
-def _rmse_map(ck: _Checker, d: Mapping, key: str, path: str, names: tuple[str, ...], hi: float | None):
-    """``name -> target RMSE`` (> 0, < hi), null values dropped, in the order of ``names``; None if invalid."""
-    p = _join(path, key)
-    v = d.get(key, {})
-    v = {} if v is None else v
-    n_errors = len(ck.errors)
-    if ck.block(v, p, dict.fromkeys(names)) is None or len(ck.errors) > n_errors:
-        return None
-    out = []
-    for name in names:
-        if v.get(name) is not None:
-            x = _float(ck, v, name, p, 0.0, hi, what=f"a target RMSE > 0{'' if hi is None else f' and < {_num(hi)}'} "
-                       "(or null: not estimated)")
-            if x is None:
-                return None
-            out.append((name, x))
-    return tuple(out)
-
-
-def _check_mlmc(ck: _Checker, v: Any) -> Mlmc | None | object:
-    """Mlmc, or _MISSING when absent or null (no multilevel study), or None if invalid; the keys of
-    MLMC_DEFAULTS may be left out."""
-    path = "mlmc"
-    if v is None or v is _MISSING:
-        return _MISSING
-    d = ck.block(v, path, _SCHEMA[path])
-    if d is None:
-        return None
-    d = {**MLMC_DEFAULTS, **d}
-    n_errors = len(ck.errors)
-    p, cells = _fetch(d, "cells", path, False)
-    what = "a list of at least 3 integers >= 16, each twice the previous"
-    if not (isinstance(cells, (list, tuple)) and len(cells) >= 3 and all(_as_int(c) is not None and c >= 16 for c in cells)
-            and all(b == 2 * a for a, b in zip(cells, cells[1:]))):
-        ck.err(p, what, cells)
-        cells = None
-    start = _int(ck, d, "start_levels", path, lo=3)
-    if start is not None and cells is not None and start > len(cells):
-        ck.err("mlmc.start_levels", f"an integer in 3..{len(cells)} (the levels of mlmc.cells)", start)
-    n0 = _int(ck, d, "initial_samples", path, lo=2)
-    quantities = _rmse_map(ck, d, "quantities", path, MLMC_QUANTITIES, None)
-    exceedance = _rmse_map(ck, d, "exceedance", path, MLMC_EXCEEDANCE, 1.0)
-    if quantities is not None and exceedance is not None and not quantities and not exceedance:
-        ck.err("mlmc.quantities", "at least one target RMSE in mlmc.quantities or mlmc.exceedance",
-               d.get("quantities", _MISSING))
-    thresholds = None
-    if d.get("thresholds") is not None:
-        thresholds = _float_list(ck, d, "thresholds", path, 0.0, lo_open=True, increasing=True)
-    spath = "mlmc.smoothing"
-    sm = d.get("smoothing")
-    sd = ck.block({**MLMC_DEFAULTS["smoothing"], **sm} if isinstance(sm, Mapping) else sm, spath,
-                  _SCHEMA[path]["smoothing"])
-    width = rate = None
-    if sd is not None:
-        width = _float(ck, sd, "width", spath, 0.0, lo_open=False, what="a float >= 0 (K; 0: the indicator itself)")
-        rate = _float(ck, sd, "rate", spath, 0.0, lo_open=False)
-    chunk = _int(ck, d, "chunk_size", path, lo=1)
-    rounds = _int(ck, d, "max_rounds", path, lo=1)
-    seed = None
-    if d.get("seed") is not None:
-        seed = _int(ck, d, "seed", path, lo=0)
-    if len(ck.errors) > n_errors:
-        return None
-    return Mlmc(tuple(int(c) for c in cells), start, n0, quantities, exceedance, thresholds, width, rate, chunk,
-                rounds, seed)
-
-
-def _validate(ck: _Checker, d: Mapping) -> Config | None:
-    for key in d:
-        if not (isinstance(key, str) and key in _SCHEMA):
-            ck.unknown("", key, _SCHEMA)
-    study, preset = _check_study(ck, d)
-    model = _check_model(ck, d.get("model", _MISSING))
-    materials = _check_materials(ck, d.get("materials", _MISSING))
-    energy = _check_configuration_energy(ck, d.get("configuration_energy", _MISSING))
-    grid = _check_grid(ck, d.get("grid", _MISSING))
-    time = _check_time(ck, d.get("time", _MISSING))
-    length = grid.length if grid is not None else None
-    t_end = time.t_end if time is not None else None
-    initial = _check_initial(ck, d.get("initial", _MISSING), length)
-    boundary = _check_boundary(ck, d.get("boundary", _MISSING))
-    hotspot = _check_hotspot(ck, d.get("hotspot", _MISSING))
-    reaction = _check_reaction(ck, d.get("reaction", _MISSING))
-    porosity = _check_porosity(ck, d.get("porosity", _MISSING), length)
-    monte_carlo = _check_monte_carlo(ck, d.get("monte_carlo", _MISSING))
-    analysis = _check_analysis(ck, d.get("analysis", _MISSING), length, t_end)
-    output = _check_output(ck, d.get("output", _MISSING))
-    rare_event = _check_rare_event(ck, d.get("rare_event", _MISSING))
-    if hotspot is not None and model is not None and hotspot.source == "dissipation" and model.flow != "finite_rate":
-        ck.err("hotspot.source", "'configuration' unless model.flow is 'finite_rate' (the dissipation route takes "
-               "the heat from the finite-rate relaxation, docs/energy.md)", hotspot.source)
-    if hotspot is not None and output is not None and hotspot.source == "dissipation" and not output.energy_audit:
-        ck.err("output.energy_audit", "true when hotspot.source is 'dissipation' (its energy budget is the audit, "
-               "docs/energy.md)", output.energy_audit)
-    mlmc = _check_mlmc(ck, d.get("mlmc", _MISSING))
-    if hotspot is not None and hotspot.pore_radius == "grain" and porosity is not None and (
-            porosity is _MISSING or porosity.field.grain_size is None):
-        ck.err("hotspot.pore_radius", "a float > 0 (m), or 'grain' with a physical bed (porosity.field.grain_size "
-               "set)", "grain")
-    if mlmc not in (None, _MISSING) and porosity is not None and (porosity is _MISSING or porosity.field.grain_size is None):
-        ck.err("mlmc", "a study with a physical bed (porosity.field.grain_size set): the levels need the same bed "
-               "on every grid, and a per-cell field changes with the grid", "a per-cell field" if porosity is not _MISSING
-               else "porosity: null")
-    if ck.errors:
-        return None
-    sweep = None
-    if d.get("sweep") is not None:
-        sweep = _check_sweep(ck, d)
-        if sweep is None:
-            return None
-    parts = (study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
-             reaction, porosity, monte_carlo, analysis, output)
-    if any(part is None for part in parts):  # pragma: no cover - every None path records an error
-        ck.errors.append("<config>: expected a valid configuration, got an invalid block")
-        return None
-    cfg = Config(study, preset, model, materials, energy, grid, time, initial, boundary, hotspot,
-                 reaction, None if porosity is _MISSING else porosity, monte_carlo, analysis, output,
-                 sweep=sweep, rare_event=None if rare_event is _MISSING or rare_event is None else rare_event,
-                 mlmc=None if mlmc is _MISSING else mlmc)
-    if d.get("sensitivity") is not None:
-        sensitivity = _check_sensitivity(ck, d, cfg)
-        if sensitivity is None:
-            return None
-        cfg = dataclasses.replace(cfg, sensitivity=sensitivity)
-    return cfg
 
 
 def _leaf(keys: tuple[str, ...]) -> tuple[bool, str | None]:
