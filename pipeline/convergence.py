@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from .config import CONVERGENCE_FLOWS
+
 
 def crossing(x, profile, level):
     """Right-most position where ``profile`` crosses ``level``, linearly interpolated between cells."""
@@ -143,21 +145,9 @@ def deterministic_row(cfg, cells, flow, rate_factor, cfl=None):
 
 # ----------------------------------------------------------------------------------------------------
 # The study (``hotspots convergence``): configs/convergence.yaml is a study config plus a ``convergence:``
-# block with the keys below (defaults here).
+# block, whose keys and defaults are rows of the config table (pipeline/config.py ``KEYS``).
 # ----------------------------------------------------------------------------------------------------
 
-STUDY_DEFAULTS = {
-    "cells": [200, 400, 800, 1600],  # deterministic grids (F0 and F2)
-    "rate_factors": [1.0 / 3.0, 1.0, 3.0],  # F2 at mu_acc times these
-    "cfl_factor": 0.5,  # the CFL check: the finest grid again at cfl times this (F2, rate factor 1)
-    "mc_cells": [200, 400, 800],  # Monte Carlo grids (F0 and F2 at the configured rate)
-    "mc_sigma": [0.01, 0.03],
-    "mc_realizations": 200,
-    "front_window": 1.6e-4,  # m: the front-following probe takes the peak T_ps within this of each front
-    "mc_flows": ["kapila", "finite_rate"],  # the flows of the Monte Carlo part
-    "deterministic": True,  # run the deterministic part (false: the Monte Carlo part only)
-}
-FLOWS = ("kapila", "finite_rate")
 #: the per-realization quantities compared pathwise between grids
 QUANTITIES = ("bed_peak", "front_peak")
 
@@ -168,13 +158,12 @@ def load_study(path, overrides=()):
     the block, the others apply to the study config."""
     from pathlib import Path
 
-    from .config import ConfigError, config_from_dict, parse_override, yaml_load
+    from .config import ConfigError, config_from_dict, convergence_block, parse_override, yaml_load
 
     raw = yaml_load(Path(path).read_text())
     if not isinstance(raw, dict):
         raise ConfigError([f"{path}: expected a mapping"])
     block = raw.pop("convergence", None) or {}
-    errors = []
     if not isinstance(block, dict):
         raise ConfigError(["convergence: expected a mapping"])
     block = dict(block)
@@ -188,43 +177,7 @@ def load_study(path, overrides=()):
         else:
             rest.append(text)
     overrides = rest
-    study = dict(STUDY_DEFAULTS)
-    for k, v in block.items():
-        if k not in STUDY_DEFAULTS:
-            errors.append(f"convergence.{k}: unknown key (valid keys: {', '.join(STUDY_DEFAULTS)})")
-            continue
-        study[k] = v
-    for k in ("cells", "mc_cells"):
-        v = study[k]
-        if not (isinstance(v, list) and v and all(isinstance(n, int) and n >= 16 for n in v)
-                and all(b == 2 * a for a, b in zip(v, v[1:]))):
-            errors.append(f"convergence.{k}: expected a list of integers >= 16, each twice the previous, got {v!r}")
-    grid = raw.get("grid", {}).get("cells") if isinstance(raw.get("grid"), dict) else None
-    por = raw.get("porosity")
-    field = por.get("field") if isinstance(por, dict) else None
-    per_cell = not (isinstance(field, dict) and field.get("grain_size") is not None)
-    if per_cell and isinstance(grid, int) and isinstance(study["mc_cells"], list):
-        bad = [n for n in study["mc_cells"] if isinstance(n, int) and n % grid]
-        if bad:
-            errors.append(f"convergence.mc_cells: expected multiples of grid.cells = {grid} (the beds are "
-                          f"sampled on that grid and injected piecewise-constant), got {bad}")
-    for k in ("rate_factors", "mc_sigma"):
-        v = study[k]
-        if not (isinstance(v, list) and v and all(isinstance(x, (int, float)) and x > 0 for x in v)):
-            errors.append(f"convergence.{k}: expected a non-empty list of floats > 0, got {v!r}")
-    for k in ("cfl_factor", "front_window"):
-        if not (isinstance(study[k], (int, float)) and study[k] > 0):
-            errors.append(f"convergence.{k}: expected a float > 0, got {study[k]!r}")
-    if not (isinstance(study["mc_realizations"], int) and study["mc_realizations"] >= 1):
-        errors.append(f"convergence.mc_realizations: expected an integer >= 1, got {study['mc_realizations']!r}")
-    v = study["mc_flows"]
-    if not (isinstance(v, list) and v and all(f in FLOWS for f in v) and len(set(v)) == len(v)):
-        errors.append(f"convergence.mc_flows: expected a non-empty list of distinct flows from {', '.join(FLOWS)}, "
-                      f"got {v!r}")
-    if not isinstance(study["deterministic"], bool):
-        errors.append(f"convergence.deterministic: expected true or false, got {study['deterministic']!r}")
-    if errors:
-        raise ConfigError(errors)
+    study = convergence_block(block, raw)
     cfg = config_from_dict(raw, overrides)
     if cfg.porosity is None:
         raise ConfigError(["porosity: the convergence study needs a porosity block (its Monte Carlo part)"])
@@ -439,10 +392,10 @@ def _deterministic_part(cfg, study, text, jobs, say):
         front_width="10-90 % width of the alpha_s front at t_end", alpha_s1="compacted alpha_s behind the front",
         P1="mixture stress behind the front", excess_x="position of the peak excess",
         excess_t="time of the peak excess", wall_time="wall time of the run")
-    shape = (len(cells), len(FLOWS), len(rfs))
+    shape = (len(cells), len(CONVERGENCE_FLOWS), len(rfs))
     arr = {k: np.full(shape, np.nan) for k in names}
     for i, n in enumerate(cells):
-        for j, flow in enumerate(FLOWS):
+        for j, flow in enumerate(CONVERGENCE_FLOWS):
             for q, rf in enumerate(rfs):
                 m = results[(n, flow, 1.0 if flow == "kapila" else rf, None)]
                 for k in names:
@@ -453,7 +406,7 @@ def _deterministic_part(cfg, study, text, jobs, say):
     rich = np.full(shape[1:], np.nan)
     fine = np.full(shape[1:], np.nan)
     cfl_change = np.full(shape[1:], np.nan)
-    for j, flow in enumerate(FLOWS):
+    for j, flow in enumerate(CONVERGENCE_FLOWS):
         for q, rf in enumerate(rfs):
             f = arr["excess"][:, j, q]
             order[:, j, q] = observed_order(f)
@@ -600,7 +553,7 @@ def run_study(cfg, study, jobs=1, log=None):
         data, coords, cfl_small = _deterministic_part(cfg, study, text, jobs, say)
     mdata, mcoords = _monte_carlo_part(cfg, study, text, jobs, say)
     data.update(mdata)
-    det_flows = list(FLOWS) if study["deterministic"] else []
+    det_flows = list(CONVERGENCE_FLOWS) if study["deterministic"] else []
     mc_flows = mcoords.pop("mc_flow")
     flows = det_flows + [f for f in mc_flows if f not in det_flows]
     coords.update(mcoords)
@@ -608,7 +561,7 @@ def run_study(cfg, study, jobs=1, log=None):
                                                   "finite_rate = F2"})
     ds = xr.Dataset({k: v for k, v in data.items() if "flow" not in v[0]}, coords=coords,
                     attrs=global_attrs(cfg, "hotspots mesh-convergence study"))
-    # the Monte Carlo variables are on the mc_flows, the deterministic ones on FLOWS: align on the union
+    # the Monte Carlo variables are on the mc_flows, the deterministic ones on CONVERGENCE_FLOWS: align on the union
     for k, v in data.items():
         if "flow" in v[0]:
             part_flows = mc_flows if k in mdata else det_flows

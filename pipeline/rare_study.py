@@ -41,6 +41,7 @@ import numpy as np
 import xarray as xr
 
 from . import rare
+from .config import RARE_PERFORMANCES as PERFORMANCES
 from .fields import field_normals, porosity_from_normals
 from .netcdf import global_attrs
 from .parameters import FIELD_CODE, initial_state, output_times, solver_params
@@ -49,7 +50,6 @@ from .parameters import FIELD_CODE, initial_state, output_times, solver_params
 RARE_TAG = 13
 #: Realizations per solver call (bounds the memory of the saved frames; lanes are independent).
 BATCH = 128
-PERFORMANCES = ("T_ps_max", "front_probe")
 G_META = {
     "T_ps_max": "max over bed cells (inflow_fraction < 0.5) and all steps of T_ps",
     "front_probe": "peak T_ps within analysis.probe.front_window (whole cells) of the realization's own front at t_h",

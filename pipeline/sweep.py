@@ -18,20 +18,12 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .config import ConfigError, config_from_dict, yaml_load
+from .config import ConfigError, config_from_dict, key_unit, yaml_load
 from .errors import EXIT_INPUT
 
-#: Units of the leaf keys a sweep may vary (SI, CF/UDUNITS spelling); keys not listed are "1".
-KEY_UNITS = {
-    "p_inf": "Pa", "cv": "J kg-1 K-1", "rho": "kg m-3", "rho_s": "kg m-3", "rho_g": "kg m-3", "p": "Pa",
-    "u": "m s-1", "velocity": "m s-1", "length": "m", "x0": "m", "correlation_length": "m", "grain_size": "m", "t_end": "s",
-    "output_interval": "s", "t": "s", "x": "m", "A": "J kg-1", "conductivity": "W m-1 K-1",
-    "pore_radius": "m", "energy_budget": "J kg-1", "Z": "s-1", "T_activation": "K",
-}
-
-
 def key_units(key: str) -> str:
-    return KEY_UNITS.get(key.split(".")[-1], "1")
+    """The unit of a swept key: its row of the config table (pipeline/config.py ``KEYS``)."""
+    return key_unit(key)
 
 
 def dim_names(keys) -> list[str]:
