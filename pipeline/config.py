@@ -570,7 +570,7 @@ def _markdown_expected(row: Key) -> str:
         sibling, values = row.required_if
         text += f"; required when {sibling} is " + " or ".join(repr(v) for v in values)
     if row.null:
-        text += "; null: none"
+        text += "; may be null"
     if row.rule is not None:
         text += f"; {row.rule[1]}"
     return text
@@ -581,7 +581,8 @@ def key_table_markdown() -> str:
     ``<!-- keys:end -->``; tests/test_config.py checks that they are equal)."""
     lines = ["| key | kind | unit | default | expected |", "| --- | --- | --- | --- | --- |"]
     for row in KEYS:
-        cells = [f"`{row.path}`", row.kind, row.unit, _markdown_default(row.default), _markdown_expected(row)]
+        unit = "" if row.kind == "block" else row.unit
+        cells = [f"`{row.path}`", row.kind, unit, _markdown_default(row.default), _markdown_expected(row)]
         cells = [c.replace("|", "\\|") for c in cells]
         cells[3] = f"`{cells[3]}`" if cells[3] else ""
         lines.append("| " + " | ".join(cells) + " |")

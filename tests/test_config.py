@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -13,12 +14,21 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pipeline.config import (
+    _SCHEMA,
+    CONVERGENCE_DEFAULTS,
     DEFAULTS,
+    KEY_ROWS,
+    KEYS,
+    MLMC_DEFAULTS,
+    NO_DEFAULT,
+    SENSITIVITY_DEFAULTS,
     Config,
     ConfigError,
     Initial,
     State,
     config_from_dict,
+    key_table_markdown,
+    key_unit,
     default_config,
     load_config,
     parse_override,
@@ -671,7 +681,24 @@ def _paths(node, prefix=()):
     return out
 
 
-def _check_error(error: ConfigError, top_keys=(), file_name=None):
+def _contract_paths(schema, prefix=""):
+    """(block paths, every key path) of the contract."""
+    blocks, paths = set(), set()
+    for key, sub in schema.items():
+        path = prefix + key
+        paths.add(path)
+        if isinstance(sub, dict):
+            blocks.add(path)
+            b, p = _contract_paths(sub, path + ".")
+            blocks |= b
+            paths |= p
+    return blocks, paths
+
+
+_BLOCK_PATHS, _CONTRACT_PATHS = _contract_paths(_SCHEMA)
+
+
+def _check_error(error: ConfigError, file_name=None):
     assert error.errors, "a ConfigError must carry at least one line"
     for line in error.errors:
         assert isinstance(line, str) and ": " in line, line
@@ -681,9 +708,13 @@ def _check_error(error: ConfigError, top_keys=(), file_name=None):
         assert prefix, line
         if file_name is not None and line.startswith(file_name + ": "):
             continue
-        head = prefix.split(".")[0].split("[")[0]
-        assert (head in DEFAULTS or head in ("<config>", "(override)") or "unknown key" in line
-                or head in top_keys or "override" in line), line
+        if prefix in ("<config>", "(override)") or "override" in line:
+            continue
+        key = re.sub(r"(\[\d+\])+$", "", prefix)
+        if "unknown key" in line:  # the unknown key sits in a block of the contract (or at the top level)
+            assert "." not in key or any(key.startswith(block + ".") for block in _BLOCK_PATHS), line
+        else:  # a key of the contract, exactly (sweep and sensitivity lines name the keys they vary)
+            assert key in _CONTRACT_PATHS or key.split(".")[0] in ("sweep", "sensitivity"), line
 
 
 def _check_config(cfg: Config):
@@ -712,7 +743,7 @@ def test_property_random_mutations(data):
     try:
         cfg = config_from_dict(base)
     except ConfigError as error:
-        _check_error(error, top_keys={str(k) for k in base})
+        _check_error(error)
     else:
         _check_config(cfg)
 
@@ -901,3 +932,116 @@ def test_mlmc_needs_a_physical_bed():
     errors = errors_of({"mlmc": MLMC_BLOCK})
     assert len(errors) == 1
     assert_error(errors, "mlmc", "physical bed", "per-cell field")
+
+
+# --------------------------------------------------------------------------------------------------
+# The key table (pipeline/config.py KEYS): one row per key, the owner of its type, bounds, unit, default
+# and error text; design.md section 3 shows it
+# --------------------------------------------------------------------------------------------------
+
+DESIGN = Path(__file__).resolve().parents[1] / "docs" / "design.md"
+#: CF spellings of the units of the table ("1": no unit; the inputs of a sensitivity study take their key's)
+UNITS = {"1", "Pa", "J kg-1 K-1", "kg m-3", "J kg-1", "m", "s", "m s-1", "W m-1 K-1", "s-1", "K", "SI (the input's)"}
+
+
+def _leaf_paths(node, prefix=""):
+    """Dotted path -> value of every leaf of a nested dict."""
+    out = {}
+    for key, value in node.items():
+        if isinstance(value, dict):
+            out.update(_leaf_paths(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def test_every_key_of_paper_yaml_has_exactly_one_row_with_its_value():
+    """A new key is one row of the table plus its line in configs/paper.yaml: a line without a row, or a
+    row whose default is not the line's value, fails here."""
+    paths = [row.path for row in KEYS]
+    assert len(paths) == len(set(paths)), "a key path with two rows"
+    paper = _leaf_paths(yaml_load(PAPER.read_text()))
+    for path, value in paper.items():
+        row = KEY_ROWS.get(path)
+        assert row is not None and row.kind != "block", f"{path}: in configs/paper.yaml but no row"
+        assert row.default == value and type(row.default) is type(value), (path, row.default, value)
+    for row in KEYS:
+        if row.path.split(".")[0] in DEFAULTS and row.default is not NO_DEFAULT:
+            assert row.path in paper, f"{row.path}: a default ({row.default!r}) that configs/paper.yaml lacks"
+
+
+def test_every_row_has_a_unit_an_expected_text_and_a_consistent_kind():
+    for row in KEYS:
+        assert row.unit in UNITS, (row.path, row.unit)
+        assert row.expected and "\n" not in row.expected and not row.expected.startswith("expected"), row.path
+        if row.kind in ("choice", "names"):
+            assert row.choices, row.path
+        if row.within is not None:
+            assert row.within.key in KEY_ROWS and KEYS.index(KEY_ROWS[row.within.key]) < KEYS.index(row), row.path
+        if row.required_if is not None or row.after:
+            siblings = {r.name for r in KEYS if r.parent == row.parent}
+            assert {row.required_if[0]} <= siblings if row.required_if else True, row.path
+            assert set(row.after) <= siblings, row.path
+
+
+def test_block_defaults_come_from_the_table():
+    assert SENSITIVITY_DEFAULTS == {"method": "sobol", "model": "solver", "N": 64, "seed": None, "sigma_index": 0,
+                                    "microstructure": True, "quantities": None, "T_ig": None, "chunk_size": 8,
+                                    "confidence": 0.95, "resamples": 1000, "tolerance": 0.05, "levels": 4}
+    assert MLMC_DEFAULTS == {"start_levels": 3, "initial_samples": 20, "thresholds": None,
+                             "smoothing": {"width": 20.0, "rate": 1.0}, "chunk_size": 20, "max_rounds": 6, "seed": None}
+    assert CONVERGENCE_DEFAULTS["mc_flows"] == ["kapila", "finite_rate"] and "convergence" not in _SCHEMA
+    assert key_unit("boundary.left.velocity") == "m s-1" and key_unit("analysis.probe.front_window") == "m"
+    assert key_unit("model.flow") == "1"
+
+
+def test_design_md_key_table_is_the_generated_one():
+    """docs/design.md section 3 holds key_table_markdown() between its markers (regenerate with
+    ``python -c "from pipeline.config import key_table_markdown; print(key_table_markdown())"``)."""
+    text = DESIGN.read_text()
+    begin, end = "<!-- keys:begin -->\n", "<!-- keys:end -->"
+    assert text.count(begin) == 1 and text.count(end) == 1
+    assert text.split(begin, 1)[1].split(end, 1)[0] == key_table_markdown()
+
+
+#: rows of the paper study whose bounds are the row's own (not relative to another key) and that a single
+#: out-of-bounds value reaches: numbers with a bound, integers with choices, strings with choices
+_BOUNDED = [row for row in KEYS if row.path.split(".")[0] in DEFAULTS and row.path in _leaf_paths(DEFAULTS)
+            and (row.kind in ("float", "int") and (row.lo is not None or row.hi is not None or row.choices)
+                 or row.kind == "choice")]
+
+
+def _outside(row, data):
+    """A value outside the row's bounds (or choices)."""
+    if row.kind == "choice":
+        word = data.draw(st.text(min_size=1, max_size=8))
+        return word if word not in row.choices and word not in row.words else "?" + word
+    if row.choices:
+        return data.draw(st.integers(-10, 10).filter(lambda n: n not in row.choices))
+    ends = [e for e in (("lo", row.lo), ("hi", row.hi)) if e[1] is not None]
+    side, end = data.draw(st.sampled_from(ends))
+    closed_end = (row.lo_open if side == "lo" else row.hi_open)
+    step = data.draw(st.floats(0.0 if closed_end else 1e-6, 1e6)) if row.kind == "float" else data.draw(
+        st.integers(0 if closed_end else 1, 1000))
+    value = end - step if side == "lo" else end + step
+    return int(value) if row.kind == "int" else float(value)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_property_a_value_outside_its_row_names_exactly_that_key(data):
+    """Mutating one leaf of the paper study to a value outside its row's bounds gives a ConfigError with a line
+    for exactly that dotted key (not a block above it, not a neighbour)."""
+    row = data.draw(st.sampled_from(_BOUNDED))
+    value = _outside(row, data)
+    base = copy.deepcopy(DEFAULTS)
+    node = base
+    for key in row.path.split(".")[:-1]:
+        node = node[key]
+    node[row.name] = value
+    with pytest.raises(ConfigError) as info:
+        config_from_dict(base)
+    named = [line.split(": ", 1)[0] for line in info.value.errors]
+    assert row.path in named, (row.path, value, info.value.errors)
+    line = info.value.errors[named.index(row.path)]
+    assert line.startswith(f"{row.path}: expected ") and "got " in line, line
