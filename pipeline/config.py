@@ -19,7 +19,9 @@ through four steps, and every step reports problems as :class:`ConfigError`, nev
    below a block that is null or absent starts that block from its default (``porosity.sigma=[0.03]``
    after ``porosity: null`` restores the default porosity block with the new sigma).  Overrides are point
    edits: ``initial.type=riemann`` keeps the uniform keys, which riemann simply ignores.
-4. **Validate** every key and build a frozen :class:`Config`.  All problems are collected and reported
+4. **Validate** every key against its row of the key table :data:`KEYS` (kind, bounds, choices, unit, default and
+   the text of its error line; design.md section 3 shows the table), then the rules between keys, and build a
+   frozen :class:`Config`.  All problems are collected and reported
    together, one line each, in the form ``<key.path>: expected <what>, got <repr of given>``, e.g.
    ``grid.cells: expected an integer >= 4, got 2`` or ``model.limitr: unknown key (did you mean
    'limiter'?)``.
@@ -200,7 +202,8 @@ class Key:
     ``choices``), ``name`` (a string matching ``pattern``), ``floats`` (a non-empty list of floats within the
     bounds), ``ints`` (a list of at least ``min_len`` integers >= lo, each twice the previous), ``names`` (a
     non-empty list of distinct ``choices``), ``interval`` (two floats lo < hi strictly within the bounds),
-    ``sweep`` and ``inputs`` (mappings checked by their own functions).
+    ``sweep`` and ``inputs`` (mappings checked by their own functions).  Bounds: ``lo``/``hi`` with their
+    openness; an integer's ``lo`` is always included.
 
     Modifiers: ``null``: null or absent is allowed (the key is optional; for a block: no such block);
     ``required_if``: (sibling key, values): required when the sibling has one of the values, else optional
@@ -442,18 +445,21 @@ KEYS: tuple[Key, ...] = (
     Key("sensitivity.confidence", _F, "1", 0.95, lo=0.0, hi=1.0),
     Key("sensitivity.resamples", _I, "1", 1000, lo=10),
     Key("sensitivity.tolerance", _F, "1", 0.05, lo=0.0),
-    Key("sensitivity.levels", _I, "1", 4, lo=2, rule=(lambda n: n % 2 == 0, "an even integer >= 2 (Morris grid levels)")),
+    Key("sensitivity.levels", _I, "1", 4, lo=2,
+        rule=(lambda n: n % 2 == 0, "an even integer >= 2 (Morris grid levels)")),
     Key("sensitivity.inputs", "inputs", "1", expected="a mapping of config key paths to distributions"),
     Key("sensitivity.inputs.*", _B),
     Key("sensitivity.inputs.*.distribution", "choice", "1", choices=DISTRIBUTIONS),
-    Key("sensitivity.inputs.*.bounds", "interval", "SI (the input's)", expected="two floats [lo, hi] with lo < hi (SI)"),
+    Key("sensitivity.inputs.*.bounds", "interval", "SI (the input's)",
+        expected="two floats [lo, hi] with lo < hi (SI)"),
     Key("sensitivity.inputs.*.mean", _F, "SI (the input's)"),
     Key("sensitivity.inputs.*.sd", _F, "SI (the input's)", lo=0.0),
     Key("sensitivity.inputs.*.group", "name", "1", null=True, pattern=_NAME_PATTERN,
         expected="a name of letters, digits, '_' or '.'"),
     # multilevel Monte Carlo over grids (pipeline/mlmc.py, mlmc_runs.py); absent or null = none
     Key("mlmc", _B, null=True, fill="absent"),
-    Key("mlmc.cells", "ints", "1", lo=16, min_len=3, expected="a list of at least 3 integers >= 16, each twice the previous"),
+    Key("mlmc.cells", "ints", "1", lo=16, min_len=3,
+        expected="a list of at least 3 integers >= 16, each twice the previous"),
     Key("mlmc.start_levels", _I, "1", 3, lo=3),
     Key("mlmc.initial_samples", _I, "1", 20, lo=2),
     Key("mlmc.thresholds", "floats", "K", None, lo=0.0, increasing=True, null=True),
@@ -466,7 +472,8 @@ KEYS: tuple[Key, ...] = (
     *(Key(f"mlmc.exceedance.{q}", _F, "1", lo=0.0, hi=1.0, null=True,
           expected="a target RMSE > 0 and < 1 (or null: not estimated)") for q in MLMC_EXCEEDANCE),
     Key("mlmc.smoothing", _B, fill="absent"),
-    Key("mlmc.smoothing.width", _F, "K", 20.0, lo=0.0, lo_open=False, expected="a float >= 0 (K; 0: the indicator itself)"),
+    Key("mlmc.smoothing.width", _F, "K", 20.0, lo=0.0, lo_open=False,
+        expected="a float >= 0 (K; 0: the indicator itself)"),
     Key("mlmc.smoothing.rate", _F, "1", 1.0, lo=0.0, lo_open=False),
     # the block of a convergence study file (pipeline/convergence.py, docs/finite_rate.md); not a study key
     Key("convergence", _B, fill="absent"),
@@ -494,6 +501,7 @@ for _row in KEYS:
         object.__setattr__(_row, "expected", "a mapping with keys " + ", ".join(
             r.name for r in KEYS if r.parent == _row.path))
 del _row
+_NAMES = {path: tuple(row.name for row in rows) for path, rows in _CHILDREN.items()}
 #: top-level blocks that are not study keys (the blocks of other files that hold a study)
 _OTHER_FILES = ("convergence",)
 
@@ -710,8 +718,10 @@ def _bounds(row: Key, ctx: Mapping[str, Any]) -> tuple[Any, Any, bool, bool, flo
     """(lo, hi, lo_open, hi_open, ref, expected text) of a row: its own, or relative to ``row.within`` once
     that key is valid."""
     w = row.within
-    ref = None if w is None else ctx.get(w.key)
-    if w is None or ref is None or ref is _BAD or isinstance(ref, str) or ctx.get(w.key.rsplit(".", 1)[0]) is _BAD:
+    if w is None:
+        return row.lo, row.hi, row.lo_open, row.hi_open, None, row.expected
+    ref = ctx.get(w.key)
+    if ref is None or ref is _BAD or isinstance(ref, str) or ctx.get(w.key.rsplit(".", 1)[0]) is _BAD:
         return row.lo, row.hi, row.lo_open, row.hi_open, None, row.expected
     if row.kind == "interval":
         return row.lo, row.hi, row.lo_open, row.hi_open, ref, w.text.format(ref=_num(ref))
@@ -738,7 +748,7 @@ def _check_key(ck: _Checker, row: Key, d: Mapping, p: str, ctx: dict[str, Any], 
         else:
             v = _MISSING
     parent = row.parent + "." if row.parent else ""
-    if any(ctx.get(parent + key) is _BAD for key in row.after):
+    if row.after and any(ctx.get(parent + key) is _BAD for key in row.after):
         ctx[row.path] = None
         return None
     required = not row.null
@@ -774,7 +784,7 @@ def _check_block(ck: _Checker, row: Key, v: Any, p: str, ctx: dict[str, Any], wa
         ck.err(p, row.expected, v)
         return _BAD
     children = _CHILDREN.get(row.path, ())
-    names = [c.name for c in children]
+    names = _NAMES[row.path]
     for key in v:
         if not (isinstance(key, str) and key in names):
             ck.unknown(p, key, names)

@@ -1020,9 +1020,9 @@ def _outside(row, data):
         return data.draw(st.integers(-10, 10).filter(lambda n: n not in row.choices))
     ends = [e for e in (("lo", row.lo), ("hi", row.hi)) if e[1] is not None]
     side, end = data.draw(st.sampled_from(ends))
-    closed_end = (row.lo_open if side == "lo" else row.hi_open)
-    step = data.draw(st.floats(0.0 if closed_end else 1e-6, 1e6)) if row.kind == "float" else data.draw(
-        st.integers(0 if closed_end else 1, 1000))
+    open_end = row.kind == "float" and (row.lo_open if side == "lo" else row.hi_open)  # an integer's lo is in
+    step = data.draw(st.floats(0.0 if open_end else 1e-6, 1e6)) if row.kind == "float" else data.draw(
+        st.integers(1, 1000))
     value = end - step if side == "lo" else end + step
     return int(value) if row.kind == "int" else float(value)
 
