@@ -1,7 +1,9 @@
-"""The solver's exact residence-time accumulators against a triangular pulse with a closed-form answer."""
+"""The solver's exact residence-time accumulators against a triangular pulse with a closed-form answer and
+against the reference reductions of tests/reference/timeseries.py on random series."""
 import numpy as np
 import pytest
 
+from reference.timeseries import longest_time_above, residence_time
 from solver.integrate import accumulate_residence
 
 
@@ -36,6 +38,30 @@ def test_triangular_pulses(dt):
         np.testing.assert_allclose(longest_above[:, 0, lane], np.maximum(exact_1, exact_2), atol=2 * dt, rtol=0)
     assert not time_above[:, 0, 2].any() and not longest_above[:, 0, 2].any()
     assert time_above[2, 0, 0] == pytest.approx(exact_2[2], abs=2 * dt) and exact_1[2] == 0.0
+
+
+def test_random_series_match_the_reference_reductions():
+    """Random temperatures around the thresholds with a random step per lane and step, and lanes that stop
+    stepping at random (mask False: the step does not exist for that lane, it neither adds time nor ends a
+    run).  time_above is the reference total time above of the lane's own steps, longest_above its
+    longest run; a run that an idle step interrupted, or a step counted with another lane's dt, breaks it."""
+    rng = np.random.default_rng(17)
+    T_ig = np.array([600.0, 650.0, 700.0])
+    lanes, nsteps = 8, 400
+    T = 650.0 + 80.0 * np.cumsum(rng.standard_normal((nsteps, lanes)), axis=0) / 6.0
+    dt = rng.uniform(1e-10, 3e-10, (nsteps, lanes))
+    mask = rng.random((nsteps, lanes)) < 0.85
+    shape = (T_ig.size, 1, lanes)
+    time_above, run_above, longest_above = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+    for n in range(nsteps):
+        accumulate_residence(0, T[n], dt[n], mask[n], T_ig, time_above, run_above, longest_above)
+    for r in range(lanes):
+        own = mask[:, r]
+        for k, thr in enumerate(T_ig):
+            assert time_above[k, 0, r] == pytest.approx(residence_time(T[own, r], dt[own, r], thr), rel=1e-12)
+            assert longest_above[k, 0, r] == pytest.approx(longest_time_above(T[own, r], dt[own, r], thr),
+                                                           rel=1e-12)
+    assert (longest_above < time_above).any() and (longest_above > 0).sum() >= lanes  # several runs exercised
 
 
 def test_residence_skip_changes_nothing():

@@ -1,5 +1,6 @@
-"""Subset simulation (pipeline.rare.subset) against closed-form probabilities, and the standard-normal ->
-alpha_s map (pipeline.run.fields.porosity_from_normals) against the rejection sampler.
+"""Subset simulation (pipeline.rare.subset, driven in memory by tests/subset_driver.py) against closed-form
+probabilities, and the standard-normal -> alpha_s map (pipeline.run.fields.porosity_from_normals) against the
+rejection sampler.
 
 Truths are closed forms: a linear limit state g = sum(z)/sqrt(d) has P[g > beta] = Phi(-beta); a sum of
 d exponential variables E_i = -log Phi(-z_i) ~ Exp(1) is Gamma(d, 1), P[g > t] = Q(d, t) (regularised
@@ -16,6 +17,7 @@ from scipy import stats
 from scipy.special import gammainccinv, log_ndtr
 
 from pipeline.rare import subset as rare
+from subset_driver import subset_simulation
 from pipeline.run.fields import porosity_from_normals, sample_porosity
 
 DIM = 200
@@ -54,7 +56,7 @@ def repetitions():
             runs = []
             for r in range(REPS):
                 rng = np.random.default_rng([2019, beta, r, len(case)])
-                runs.append(rare.subset_simulation(g, DIM, p0=P0, n=N, stop_threshold=t, rng=rng))
+                runs.append(subset_simulation(g, DIM, p0=P0, n=N, stop_threshold=t, rng=rng))
             out[case, beta] = (t, P, runs)
     return out
 
@@ -109,8 +111,8 @@ def test_chain_cov_closed_forms():
 def test_seeded_streams_are_reproducible_and_chain_local():
     """The same seed gives identical levels; a chain's numbers do not depend on how many chains a level has."""
     g = _linear
-    a = rare.subset_simulation(g, DIM, p0=0.1, n=200, stop_threshold=3.0, streams=rare.SeededStreams(7, (1, 2)))
-    b = rare.subset_simulation(g, DIM, p0=0.1, n=200, stop_threshold=3.0, streams=rare.SeededStreams(7, (1, 2)))
+    a = subset_simulation(g, DIM, p0=0.1, n=200, stop_threshold=3.0, streams=rare.SeededStreams(7, (1, 2)))
+    b = subset_simulation(g, DIM, p0=0.1, n=200, stop_threshold=3.0, streams=rare.SeededStreams(7, (1, 2)))
     assert len(a) == len(b) and all(np.array_equal(x.g, y.g) for x, y in zip(a, b))
     s = rare.SeededStreams(7, (1, 2))
     assert np.array_equal(s.chains(2, 5, 3, 4)[3], s.chains(2, 40, 3, 4)[3])
@@ -118,8 +120,7 @@ def test_seeded_streams_are_reproducible_and_chain_local():
 
 
 def test_thresholds_increase_and_levels_are_conditional():
-    levels = rare.subset_simulation(_linear, DIM, p0=0.1, n=500, stop_threshold=4.0,
-                                    rng=np.random.default_rng(11))
+    levels = subset_simulation(_linear, DIM, p0=0.1, n=500, stop_threshold=4.0, rng=np.random.default_rng(11))
     b = [lev.threshold for lev in levels]
     assert all(x < y for x, y in zip(b, b[1:]))
     for lev in levels[1:]:

@@ -1,4 +1,5 @@
-"""Tests of the ensemble statistics (physics.md 6.4 and 9.11)."""
+"""Tests of the ensemble statistics (physics.md 6.4 and 9.11), and of the reference reductions of
+tests/reference/timeseries.py against hand counts and closed forms."""
 import math
 
 import numpy as np
@@ -11,15 +12,13 @@ from pipeline.products import stats
 from pipeline.products.stats import (
     bootstrap_mean_interval,
     ecdf,
-    exceedance_fraction,
     kde_grid,
     kde_pdf_cdf,
     ksdensity_bandwidth,
-    longest_time_above,
     reflected_kde_pdf_cdf,
-    residence_time,
     wilson_interval,
 )
+from reference.timeseries import exceedance_fraction, longest_time_above, residence_time
 
 
 # --- bandwidth ---------------------------------------------------------------------------------------

@@ -5,13 +5,10 @@
   :func:`kde_pdf_cdf`.
 - The same KDE reflected at 0 for positive samples (residence times, Fig. 7):
   :func:`reflected_kde_pdf_cdf`.
-- Exceedance fractions with Wilson intervals (Fig. 6 right): :func:`exceedance_fraction`,
-  :func:`wilson_interval`.
+- Wilson intervals of exceedance fractions (Fig. 6 right): :func:`wilson_interval`.
 - A percentile-bootstrap interval of a mean: :func:`bootstrap_mean_interval`; for heavy tails the share of
   the largest sample (:func:`max_share`) and the Hill estimate of the tail index
   (:func:`hill_tail_index`), which decide whether that interval can be trusted (TAIL_INDEX_RELIABLE).
-- Reference residence-time reductions of sampled time series: :func:`residence_time`,
-  :func:`longest_time_above`.
 
 All functions take array-likes, ignore NaN samples (failed realizations are stored as NaN and are
 excluded, physics.md 6.4) and never modify their input.
@@ -26,15 +23,12 @@ import scipy.stats
 __all__ = [
     "bootstrap_mean_interval",
     "ecdf",
-    "exceedance_fraction",
     "hill_tail_index",
     "max_share",
     "kde_grid",
     "kde_pdf_cdf",
     "ksdensity_bandwidth",
-    "longest_time_above",
     "reflected_kde_pdf_cdf",
-    "residence_time",
     "wilson_interval",
 ]
 
@@ -273,34 +267,6 @@ def reflected_kde_pdf_cdf(samples, grid, bandwidth: float | None = None) -> tupl
     return pdf, cdf
 
 
-def exceedance_fraction(values, threshold: float, axis=None):
-    """Fraction of values strictly greater than ``threshold``, ignoring NaN.
-
-    This is the empirical P[T > T_ig], pointwise or pooled over (x, t, realization) (physics.md 6.4).
-
-    Parameters
-    ----------
-    values : array_like
-        Values, any shape. NaN (failed realizations) is neither counted as exceeding nor in the total.
-    threshold : float
-        Threshold.
-    axis : int or tuple of int, optional
-        Axes to reduce; default all (pooled fraction).
-
-    Returns
-    -------
-    float or numpy.ndarray
-        The fraction; NaN where there are no non-NaN values.
-    """
-    v = np.asarray(values, dtype=np.float64)
-    valid = ~np.isnan(v)
-    count = np.sum(v > threshold, axis=axis)
-    total = np.sum(valid, axis=axis)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(total > 0, count / np.maximum(total, 1), np.nan)
-    return float(frac) if np.ndim(frac) == 0 else frac
-
-
 def wilson_interval(k, n, confidence: float = 0.95):
     """Wilson score interval for a binomial proportion k/n, vectorised over arrays.
 
@@ -443,75 +409,3 @@ def max_share(samples) -> float:
         raise ValueError("max_share needs non-negative samples")
     total = float(x.sum())
     return float(x.max()) / total if total > 0 else math.nan
-
-
-def _time_weights(values: np.ndarray, dt) -> np.ndarray:
-    """Broadcast ``dt`` (scalar or per-step) against ``values`` whose time axis is last."""
-    dt_arr = np.asarray(dt, dtype=np.float64)
-    if np.any(dt_arr < 0) or not np.all(np.isfinite(dt_arr)):
-        raise ValueError("dt must be finite and non-negative")
-    try:
-        return np.broadcast_to(dt_arr, values.shape)
-    except ValueError:
-        raise ValueError(
-            f"dt of shape {dt_arr.shape} does not broadcast against values of shape {values.shape} "
-            "(time axis last)"
-        ) from None
-
-
-def residence_time(values, dt, threshold: float, axis: int = -1):
-    """Total time above ``threshold``: tau = sum_n dt_n 1[T_n > threshold] (physics.md 6.4).
-
-    A reference reduction of a sampled time series (the solver accumulates the same sum exactly, per
-    step); it counts every excursion, so it equals the duration of the excursion only for a single
-    maximum (``mc_read_timecorr.m``). NaN values never count as above.
-
-    Parameters
-    ----------
-    values : array_like
-        Time series, time along ``axis``.
-    dt : float or array_like
-        Step(s) associated with each sample: a scalar, a 1-D array with one entry per step, or an array
-        broadcastable against ``values`` (time last after moving ``axis``).
-    threshold : float
-        Threshold (e.g. T_ig = 650 K).
-    axis : int, optional
-        Time axis.
-
-    Returns
-    -------
-    float or numpy.ndarray
-        Residence time(s), shape of ``values`` without ``axis``.
-    """
-    v = np.moveaxis(np.asarray(values, dtype=np.float64), axis, -1)
-    w = _time_weights(v, dt)
-    tau = np.sum(np.where(v > threshold, w, 0.0), axis=-1)
-    return float(tau) if np.ndim(tau) == 0 else tau
-
-
-def longest_time_above(values, dt, threshold: float, axis: int = -1):
-    """Longest contiguous interval above ``threshold`` (the paper's tau = t2 - t1, physics.md 6.4).
-
-    The duration of a run of consecutive samples with T > threshold is the sum of their dt; the
-    result is the largest such duration (0 if never above). Vectorised with a cumulative sum that is
-    reset at every sample not above the threshold.
-
-    Parameters
-    ----------
-    values, dt, threshold, axis
-        As in :func:`residence_time`.
-
-    Returns
-    -------
-    float or numpy.ndarray
-        Longest interval(s), shape of ``values`` without ``axis``.
-    """
-    v = np.moveaxis(np.asarray(values, dtype=np.float64), axis, -1)
-    w = _time_weights(v, dt)
-    above = v > threshold
-    total = np.cumsum(np.where(above, w, 0.0), axis=-1)
-    # total is non-decreasing, so the running maximum of its values at "not above" samples is its value
-    # at the most recent reset.
-    last_reset = np.maximum.accumulate(np.where(above, 0.0, total), axis=-1)
-    longest = np.max(total - last_reset, axis=-1) if v.shape[-1] else np.zeros(v.shape[:-1])
-    return float(longest) if np.ndim(longest) == 0 else longest

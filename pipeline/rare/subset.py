@@ -1,6 +1,7 @@
 """Subset simulation: small exceedance probabilities P[g(Z) > t] for a standard-normal input Z ~ N(0, I_d).
 
-Pure numerics (numpy only, no I/O); the solver's performance function and the files live in
+Pure numerics (numpy only, no I/O); the solver's performance function, the files and the level loop (one
+job per level: :func:`first_level`, then :func:`next_level` until :func:`should_stop`) live in
 :mod:`pipeline.rare.study`.
 
 Algorithm (Au & Beck 2001, "Estimation of small failure probabilities in high dimensions by subset
@@ -48,8 +49,8 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Level", "Estimate", "GeneratorStreams", "SeededStreams", "chain_cov2", "first_level",
-           "select_seeds", "next_level", "should_stop", "subset_simulation", "estimate", "conditional_fractions"]
+__all__ = ["Level", "Estimate", "SeededStreams", "chain_cov2", "first_level", "select_seeds", "next_level",
+           "should_stop", "estimate", "conditional_fractions"]
 
 #: Target acceptance rate of the aCS scale adaptation (Papaioannou et al. 2015, Sec. 4.3).
 TARGET_ACCEPTANCE = 0.44
@@ -88,19 +89,6 @@ class Estimate:
     lo: float
     hi: float
     level: int
-
-
-class GeneratorStreams:
-    """Random numbers from one numpy Generator (tests; fast, but depends on the order of the calls)."""
-
-    def __init__(self, rng: np.random.Generator):
-        self.rng = rng
-
-    def level0(self, n: int, dim: int) -> np.ndarray:
-        return self.rng.standard_normal((n, dim))
-
-    def chains(self, level: int, n_chains: int, n_moves: int, dim: int) -> np.ndarray:
-        return self.rng.standard_normal((n_chains, n_moves, dim))
 
 
 class SeededStreams:
@@ -261,39 +249,3 @@ def should_stop(levels: list[Level], p0: float, stop_threshold: float, p_min: fl
         return True
     P_next = p * math.prod(c[0] for c in conditional_fractions(levels))
     return P_next <= p_min
-
-
-def subset_simulation(g: Callable[[np.ndarray], np.ndarray], dim: int, *, p0: float = 0.1, n: int = 1000,
-                      max_levels: int = 20, stop_threshold: float = math.inf, p_min: float = 0.0,
-                      streams=None, rng: np.random.Generator | None = None) -> list[Level]:
-    """Run subset simulation for the exceedance of ``g`` (a vectorised map (m, dim) -> (m,)).
-
-    Parameters
-    ----------
-    g : callable
-        Performance function on a batch of standard-normal vectors; the event is {g > t}.
-    dim : int
-        Dimension of Z.
-    p0 : float
-        Conditional probability of a level, 0 < p0 <= 0.5, with p0 n an integer dividing n.
-    n : int
-        Samples per level.
-    max_levels, stop_threshold, p_min :
-        Stopping rules, see :func:`should_stop`.
-    streams, rng :
-        Source of random numbers: a :class:`SeededStreams` / :class:`GeneratorStreams`, or a Generator.
-
-    Returns
-    -------
-    list of Level
-        Pass it to :func:`estimate` for P[g > t] at any t.
-    """
-    n_c = p0 * n
-    if not (0.0 < p0 <= 0.5) or abs(n_c - round(n_c)) > 1e-9 or round(n_c) < 1 or n % round(n_c):
-        raise ValueError(f"p0 * n must be a positive integer dividing n, got p0={p0}, n={n}")
-    if streams is None:
-        streams = GeneratorStreams(rng if rng is not None else np.random.default_rng())
-    levels = [first_level(g, dim, n, streams)]
-    while not should_stop(levels, p0, stop_threshold, p_min, max_levels):
-        levels.append(next_level(levels[-1], p0, g, streams, len(levels)))
-    return levels
