@@ -1,5 +1,6 @@
-"""Cost before work: estimates against measured chunk jobs, refusal of a job that cannot fit, and the CPU-time
-figures taken from this machine's stored bench (pipeline/perf/machine.py) or the documented defaults."""
+"""Cost before work: estimates against measured chunk jobs and against the step counts, frames and arrays of
+real short runs, the scaling of the CPU-time model, refusal of a job that cannot fit, and the CPU-time figures
+taken from this machine's stored bench (pipeline/perf/machine.py) or the documented defaults."""
 import json
 import math
 import os
@@ -7,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray as xr
 
@@ -15,6 +17,8 @@ from pipeline.perf import cost
 from pipeline.perf import machine
 from pipeline.config import load_config, yaml_load
 from pipeline.perf.cost import estimate, estimate_study
+from pipeline.run.parameters import output_times
+from pipeline.run.simulate import chunk_variables, run_batch
 from solver import numba_setup
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -70,6 +74,112 @@ def test_estimates_within_30_percent_of_a_measured_chunk_job(name, tmp_path):
         assert abs(est.steps / float(ds.steps.mean()) - 1) < 0.1, (name, est.steps, float(ds.steps.mean()))
 
 
+# a short study: 50 cells of 0.32 mm, 10 us (about 200 CFL steps); every run below takes milliseconds
+SHORT = ["grid.cells=50", "time.t_end=10e-6", "analysis.probe.t=5e-6", "time.output_interval=1e-6",
+         "porosity.sigma=[0.01]", "monte_carlo.realizations=8", "monte_carlo.chunk_size=8"]
+
+
+def _mean_beds(cfg):
+    """A full chunk of the mean bed: alpha_s (cells, chunk_size)."""
+    return np.full((cfg.grid.cells, cfg.monte_carlo.chunk_size), cfg.porosity.mean)
+
+
+@pytest.mark.parametrize("sets", [SHORT, SHORT + ["grid.cells=100", "grid.length=0.032"], ["grid.cells=100"],
+                                  SHORT + ["model.flow=finite_rate"]],
+                         ids=["short", "short, twice the bed", "quick", "short, F2"])
+def test_steps_per_realization_counts_the_cfl_steps_of_a_real_run(sets):
+    """The estimate takes the fastest wave of the initial state, |u_piston| + c_s(p0); behind the shock the
+    solid is compressed and faster, so a real run takes at least as many CFL steps, and at most 10 % more (the
+    bound the chunk-job check above states).  A wrong dx, CFL number or sound speed (c_s from p_inf, the
+    density or gamma wrongly) breaks one side."""
+    cfg = load_config(QUICK, sets)
+    out = run_batch(cfg, None)
+    assert out["status"][0] == 0
+    steps = int(out["steps"][0])
+    est = cost.steps_per_realization(cfg)
+    assert estimate(cfg).steps == est
+    assert est <= steps <= 1.1 * est, (sets, est, steps)
+
+
+FRAME_CASES = [
+    pytest.param(["time.output_interval=1e-6"], id="every 1 us, four fields"),
+    pytest.param(["time.output_interval=0.5e-6", "output.fields=[T_ps]"], id="every 0.5 us, T_ps only"),
+    pytest.param(["time.output_interval=2.5e-6"], id="every 2.5 us"),
+    # output_times ends with t_end itself, after a shorter last interval: 0, 3, 6, 9, 10 us
+    pytest.param(["time.output_interval=3e-6"], id="every 3 us (t_end not a multiple)", marks=pytest.mark.xfail(
+        strict=True, reason="pipeline/perf/cost.py counts floor(t_end / output_interval) + 1 frames; the run "
+                            "records len(output_times) = ceil(t_end / output_interval) + 1 of them")),
+]
+
+
+@pytest.mark.parametrize("sets", FRAME_CASES)
+def test_frame_memory_is_that_of_the_frames_a_run_records(sets):
+    """The frame term of the peak memory is FRAME_COPIES x the frames array a chunk's run allocates (fields
+    x output times x cells x realizations, float64): the estimate less FRAME_COPIES x that array's size is
+    the same for every choice of saved fields and output interval.  Counting the frames otherwise than the
+    run's output times (pipeline/run/parameters.py output_times), or the fields otherwise than the solver
+    records them (the energy audit's fields included), breaks it."""
+
+    def rest(extra):
+        cfg = load_config(QUICK, SHORT + extra)
+        frames = run_batch(cfg, _mean_beds(cfg))["frames"]
+        assert frames.shape[1] == len(output_times(cfg))
+        return estimate(cfg).chunk_peak_bytes - cost.FRAME_COPIES * frames.nbytes
+
+    assert rest(sets) == pytest.approx(rest([]), rel=1e-12)
+
+
+def test_accumulator_memory_holds_at_least_the_accumulators_a_run_returns():
+    """Three more thresholds add at least the (threshold, cell, realization) accumulators a run returns
+    (ACC_COPIES x more: the solver keeps a running interval per threshold too, and copies per block)."""
+    def acc(thresholds):
+        cfg = load_config(QUICK, SHORT + [f"analysis.T_ig={thresholds}"])
+        out = run_batch(cfg, _mean_beds(cfg))
+        return estimate(cfg).chunk_peak_bytes, out["time_above"].nbytes + out["longest_above"].nbytes
+
+    (peak1, arrays1), (peak4, arrays4) = acc("[650.0]"), acc("[600.0, 650.0, 700.0, 750.0]")
+    assert arrays4 == 4 * arrays1
+    assert peak4 - peak1 >= cost.ACC_COPIES * (arrays4 - arrays1)
+
+
+def test_cpu_model_scales_with_the_work(monkeypatch):
+    """Properties of the CPU-time model under a stored bench, not its formula: with no fixed and no output
+    cost the CPU time is the solve alone; the solve is proportional to the grind figure, to the cells at a
+    fixed cell size (the same steps), to the realizations whatever the chunking and to the number of sigma;
+    the fixed part is the figure times the number of chunk jobs (ceil(R / chunk) per sigma, the last chunk
+    shorter); the output part is the figure times the (realization, x, t) values a chunk job writes,
+    counted in a real chunk's variables."""
+    def cpu(figures, sets):
+        machine.save({"grind_ns": {"kapila": figures[0]}, "job_fixed_cpu_s": figures[1],
+                      "output_ns_per_value": figures[2]})
+        e = estimate(load_config(QUICK, SHORT + sets))
+        return e.cpu_seconds, e.solve_cpu_seconds, e.steps
+
+    total, solve, steps = cpu((100.0, 0.0, 0.0), [])
+    assert total == pytest.approx(solve, rel=1e-12) and solve > 0
+    assert cpu((200.0, 0.0, 0.0), [])[1] == pytest.approx(2 * solve, rel=1e-12)
+    wide = cpu((100.0, 0.0, 0.0), ["grid.cells=100", "grid.length=0.032"])
+    assert wide[2] == steps and wide[1] == pytest.approx(2 * solve, rel=1e-12)
+    assert cpu((100.0, 0.0, 0.0), ["monte_carlo.realizations=24"])[1] == pytest.approx(3 * solve, rel=1e-12)
+    assert cpu((100.0, 0.0, 0.0), ["porosity.sigma=[0.01, 0.05]"])[1] == pytest.approx(2 * solve, rel=1e-12)
+
+    # 25 realizations in chunks of 10: 3 jobs per sigma, two sigma; against one job of 25 per sigma
+    ragged = ["monte_carlo.realizations=25", "monte_carlo.chunk_size=10", "porosity.sigma=[0.01, 0.05]"]
+    whole = ["monte_carlo.realizations=25", "monte_carlo.chunk_size=25", "porosity.sigma=[0.01, 0.05]"]
+    for figures in ((100.0, 7.5, 0.0), (100.0, 7.5, 40.0)):
+        (t_r, s_r, _), (t_w, s_w, _) = cpu(figures, ragged), cpu(figures, whole)
+        assert s_r == pytest.approx(s_w, rel=1e-12)
+        assert t_r - s_r == pytest.approx(t_w - s_w + 2 * 2 * 7.5, rel=1e-12)  # 6 jobs against 2
+    t_r, s_r, _ = cpu((100.0, 7.5, 0.0), ragged)
+    assert t_r - s_r == pytest.approx(6 * 7.5, rel=1e-12)
+
+    cfg = load_config(QUICK, SHORT)
+    data, _, _ = chunk_variables(cfg, 0, 0)
+    written = sum(np.size(v[1]) for v in data.values() if set(v[0]) == {"realization", "x", "t"})
+    total, solve, _ = cpu((100.0, 0.0, 40.0), [])
+    assert total - solve == pytest.approx(40.0e-9 * written, rel=1e-12)
+
+
 def test_job_bigger_than_memory_is_refused_before_anything_is_allocated(tmp_path):
     out = tmp_path / "chunk.nc"
     r = _cli("run-chunk", str(PAPER), "-s", "grid.cells=3000000", "--sigma-index", "0", "--chunk", "0", "-o", str(out))
@@ -100,10 +210,9 @@ def test_sweep_cost_adds_up_the_points():
 
 
 def test_default_grind_time_follows_the_flow_model(monkeypatch):
-    """F2 costs more per cell-step than F0 (docs/performance.md); the same study under F2 is estimated
-    dearer by exactly the documented ratio, and check-config names the flow whose default it used."""
-    from pipeline.perf.cost import DEFAULT_GRIND_NS
-
+    """F2 costs more per cell-step than F0; without a bench the same study under F2 is estimated dearer by
+    the ratio docs/performance.md states for the cost model (58 ns per cell-step for F0, 58 x 239.9/151.6
+    = 91.8 ns for F2), and check-config names the flow whose default it used."""
     converged = ROOT / "configs" / "converged.yaml"
     f2 = load_config(converged)
     f0 = load_config(converged, ["model.flow=kapila"])
@@ -111,8 +220,7 @@ def test_default_grind_time_follows_the_flow_model(monkeypatch):
     e2, e0 = estimate(f2), estimate(f0)
     assert e2.steps == e0.steps  # the same CFL steps: only the grind time differs
     assert e2.cpu_seconds > 1.4 * e0.cpu_seconds
-    assert e2.solve_cpu_seconds / e0.solve_cpu_seconds == pytest.approx(
-        DEFAULT_GRIND_NS["finite_rate"] / DEFAULT_GRIND_NS["kapila"])
+    assert e0.solve_cpu_seconds / e2.solve_cpu_seconds == pytest.approx(58.0 / 91.8, rel=1e-3)
     s2, s0 = estimate_study(f2), estimate_study(f0)
     assert s2.cpu_seconds > s0.cpu_seconds and s2.grind_ns > s0.grind_ns and "finite_rate" in s2.grind_source
     monkeypatch.setenv("HOTSPOTS_GRIND_NS", "100")  # a measured grind time overrides either default
@@ -120,9 +228,10 @@ def test_default_grind_time_follows_the_flow_model(monkeypatch):
 
 
 def _closed_form_cpu(cfg, grind_ns, fixed_s, output_ns):
-    """CPU seconds of every chunk job of ``cfg``: per job fixed + grind x cells x steps + output x saved
-    values, chunk by chunk (the last chunk shorter), summed over sigma."""
-    nx, nt = cfg.grid.cells, round(cfg.time.t_end / cfg.time.output_interval) + 1
+    """CPU seconds of every chunk job of ``cfg``, the model of pipeline/perf/cost.py written out: per job
+    fixed + grind x cells x steps + output x saved values, chunk by chunk (the last chunk shorter), summed
+    over sigma.  The frames are the run's output times; the steps are checked against real runs above."""
+    nx, nt = cfg.grid.cells, len(output_times(cfg))
     nf = len(set(cfg.output.fields) | {"inflow_fraction"})
     steps = estimate(cfg).steps
     sizes = [len(cfg.chunk_realizations(c)) for c in range(cfg.n_chunks())]
