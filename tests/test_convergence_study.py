@@ -1,9 +1,16 @@
-"""The convergence study as a product (`hotspots convergence`): structure of convergence.nc on a tiny study,
-and one-line validation errors with exit code 2."""
+"""The convergence study as a product (`hotspots convergence`): structure of convergence.nc on a tiny study, its
+probabilities, intervals, pathwise changes and observed orders recomputed from the per-realization and per-grid
+values it stores, the order and Richardson rules on closed-form sequences, and one-line validation errors with
+exit code 2."""
+import math
+
 import numpy as np
+import pytest
+import scipy.stats
 import xarray as xr
 
 from pipeline.cli import main
+from reference.timeseries import exceedance_fraction
 
 TINY = """
 study: tiny_convergence
@@ -43,6 +50,88 @@ def test_convergence_product_has_the_contracted_dims_units_and_figure(tmp_path):
     w = ds.front_width.sel(flow="finite_rate").isel(cells=-1).values
     assert w[1] < w[0]
     assert ((ds.P_front >= 0) & (ds.P_front <= 1)).all() and (ds.P_front_lo <= ds.P_front_hi).all()
+    _check_monte_carlo_against_the_stored_realizations(ds)
+    _check_orders_against_the_stored_excess(ds)
+
+
+def _check_monte_carlo_against_the_stored_realizations(ds):
+    """P_front is the fraction of the realizations with a front whose front-following peak exceeds T_ig
+    (counted here with the reference of tests/reference/timeseries.py), its interval the Wilson interval of
+    that count (scipy's binomtest), and the pathwise changes are the paired differences of the stored
+    per-realization values on the pair's two grids.  A count against another threshold, grid or flow, an
+    interval of another count, or the change of the means in place of the mean absolute change break it."""
+    T_ig = ds.T_ig.values
+    peaks = ds.mc_front_peak.transpose("mc_cells", "flow", "sigma", "realization").values.astype(float)
+    assert np.isfinite(peaks).any() and ds.sizes["realization"] == 8
+    P = ds.P_front.transpose("mc_cells", "flow", "sigma", "T_ig").values
+    lo = ds.P_front_lo.transpose("mc_cells", "flow", "sigma", "T_ig").values
+    hi = ds.P_front_hi.transpose("mc_cells", "flow", "sigma", "T_ig").values
+    for idx in np.ndindex(peaks.shape[:3]):
+        g = peaks[idx]
+        n = int(np.isfinite(g).sum())
+        for q, thr in enumerate(T_ig):
+            # the product stores float32: 1e-6
+            assert P[idx + (q,)] == pytest.approx(exceedance_fraction(g, thr), abs=1e-6), (idx, thr)
+            k = int((g[np.isfinite(g)] > thr).sum())
+            ci = scipy.stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+            assert lo[idx + (q,)] == pytest.approx(ci.low, abs=1e-6), (idx, thr)
+            assert hi[idx + (q,)] == pytest.approx(ci.high, abs=1e-6), (idx, thr)
+            assert lo[idx + (q,)] <= P[idx + (q,)] <= hi[idx + (q,)]
+    assert 0 < P.max() and P.min() < 1  # the thresholds split the realizations somewhere
+    for quantity in ("bed_peak", "front_peak"):
+        g = ds[f"mc_{quantity}"]
+        for pair in ds.mc_pair.values:
+            coarse = g.sel(mc_cells=ds.mc_cells.values[list(ds.mc_cells.values).index(pair) - 1])
+            d = (g.sel(mc_cells=pair) - coarse).values.astype(float)  # (flow, sigma, realization), paired
+            both = np.isfinite(d)
+            sel = dict(quantity=quantity, mc_pair=pair)
+            np.testing.assert_array_equal(ds.pathwise_n.sel(**sel).transpose("flow", "sigma").values,
+                                          both.sum(axis=-1))
+            mean = np.where(both, d, 0.0).sum(axis=-1) / both.sum(axis=-1)
+            np.testing.assert_allclose(ds.pathwise_mean.sel(**sel).transpose("flow", "sigma").values, mean,
+                                       rtol=1e-5)
+            mean_abs = np.where(both, np.abs(d), 0.0).sum(axis=-1) / both.sum(axis=-1)
+            np.testing.assert_allclose(ds.pathwise_mean_abs.sel(**sel).transpose("flow", "sigma").values,
+                                       mean_abs, rtol=1e-5)
+
+
+def _check_orders_against_the_stored_excess(ds):
+    """The observed order at the finest grid is log2 of the ratio of the stored excess's successive
+    differences (NaN where they change sign), the Richardson estimate f3 + (f3 - f2)/(2^p - 1) where p > 0."""
+    for flow in ds.flow.values:
+        for rf in ds.rate_factor.values:
+            f = ds.excess.sel(flow=flow, rate_factor=rf).values.astype(float)
+            d1, d2 = f[0] - f[1], f[1] - f[2]
+            p = math.log2(d1 / d2) if d1 * d2 > 0 else math.nan
+            order = float(ds.excess_order.sel(flow=flow, rate_factor=rf).isel(cells=-1))
+            rich = float(ds.excess_richardson.sel(flow=flow, rate_factor=rf))
+            if math.isnan(p):
+                assert math.isnan(order) and math.isnan(rich)
+                continue
+            assert order == pytest.approx(p, rel=1e-6)
+            if p > 0:
+                assert rich == pytest.approx(f[2] + (f[2] - f[1]) / (2 ** p - 1), rel=1e-6)
+            else:
+                assert math.isnan(rich)
+            assert np.isnan(ds.excess_order.sel(flow=flow, rate_factor=rf).values[:2]).all()
+
+
+@pytest.mark.parametrize("p", [0.5, 1.0, 2.0, 2.7])
+def test_observed_order_and_richardson_on_closed_forms(p):
+    """f_k = f* + C 2^(-p k) on grids refined by 2: every triple gives the order p, Richardson from the two
+    finest gives f*; a sequence whose differences change sign has no order, and no Richardson estimate."""
+    from pipeline.studies.convergence import observed_order, richardson
+
+    f_star, C = 412.5, -37.0
+    f = f_star + C * 2.0 ** (-p * np.arange(5))
+    order = observed_order(f)
+    assert np.isnan(order[:2]).all()
+    np.testing.assert_allclose(order[2:], p, rtol=1e-9)
+    assert richardson(f, p) == pytest.approx(f_star, rel=1e-12)
+    assert richardson(f[:3], order[2]) == pytest.approx(f_star, rel=1e-9)
+    zigzag = np.array([400.0, 410.0, 405.0])
+    assert math.isnan(observed_order(zigzag)[2])
+    assert math.isnan(richardson(zigzag, observed_order(zigzag)[2])) and math.isnan(richardson(f, -1.0))
 
 
 def test_bad_convergence_keys_are_one_line_errors(tmp_path, capsys):
