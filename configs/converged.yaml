@@ -1,4 +1,4 @@
-# Preset `converged` (issue 11, docs/finite_rate.md): the paper study (configs/paper.yaml, physics.md 11)
+# Preset `converged` (docs/finite_rate.md): the paper study (configs/paper.yaml, physics.md 11)
 # under the finite-rate compaction model F2 at the default rate (mu_acc = 0.3, a choice: ~1 mm front), on
 # the coarsest grid that meets the mesh-convergence targets of the uniform bed (`snakemake --cores 2
 # convergence`): 800 cells, whose peak hot-spot excess is within 2 % of 1600 cells' (400 cells: 4.8 %).

@@ -1,4 +1,4 @@
-# Mesh-convergence study (issue 11; docs/finite_rate.md): `snakemake --cores 2 convergence`, or
+# Mesh-convergence study (physics.md 9.12; docs/finite_rate.md): `snakemake --cores 2 convergence`, or
 # `hotspots convergence configs/convergence.yaml -o results/convergence/products/convergence.nc --jobs 2`.
 # The paper preset (physics.md 11: PHYS materials, A = 3.0e4 J/kg, MUSCL + SSP-RK2), run
 # - deterministically on the uniform bed (alpha_s = 0.8) at every grid of `cells`, under F0 and under F2 at

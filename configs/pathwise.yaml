@@ -6,8 +6,8 @@
 # and P[g > T_ig] per grid with 95 % intervals (variables pathwise_*, P_peak*, mc_* of the product).
 # `hotspots convergence configs/pathwise.yaml -o pathwise.nc --figure pathwise.png` (no deterministic part);
 # the 800/1600 pair on fewer realizations (the same beds): add `-s convergence.mc_cells=[800,1600]
-# -s convergence.mc_realizations=5`. Cost (docs/performance.md, the shared 2-core machine under load): 9.0
-# CPU-min for the run below, 8.7 CPU-min for that 800/1600 check (about 44 CPU-s per realization at 1600 cells).
+# -s convergence.mc_realizations=5`. Cost (docs/performance.md): about 9 CPU-min for the run below and about as
+# much for that 800/1600 check (about 44 CPU-s per realization at 1600 cells).
 study: pathwise
 preset: converged
 model:

@@ -102,8 +102,8 @@ def test_elementary_functions_are_accurate():
     assert ulps(out[2, near], x[near] ** 5.5) <= 8
     # cbrt: one Newton step (2y + x/y^2)/3 leaves the start's error squared (nothing) plus the rounding of the
     # step itself: y*y and the division (2u on the x/y^2 third), the sum (u), THIRD = fl(1/3) and the last
-    # product (2u), with u half an ulp: below 4 ulp wherever the ISA rounds or contracts the step (measured 2 on
-    # an AVX-512 Xeon, 4 on an AVX2 EPYC).  Without the Newton step exp(log(x)/3) is 317 ulp off on these x.
+    # product (2u), with u half an ulp: below 4 ulp wherever the ISA rounds or contracts the step (2 ulp with
+    # AVX-512 vectors, 4 with AVX2 ones).  Without the Newton step exp(log(x)/3) is 317 ulp off on these x.
     assert ulps(out[3], np.cbrt(x)) <= 4
     special = np.array([0.0, 1.0, math.inf, -1.0, math.nan])
     sp = np.empty((4, special.size))

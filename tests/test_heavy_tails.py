@@ -1,12 +1,11 @@
-"""Honest intervals for heavy-tailed ensemble means (issue 12 item 4; pipeline.products.stats).
+"""Honest intervals for heavy-tailed ensemble means (physics.md 6.4, "Heavy tails and honest intervals";
+pipeline.products.stats).
 
 The coverage of the 95 % percentile-bootstrap interval of the mean is measured on Pareto samples
 (P[X > x] = x^-a, x >= 1, mean a/(a - 1)), n = 600, 200 repetitions, at tail index a = 1.5 (infinite
 variance) and a = 3.  The products mark an interval not reliable where the Hill tail index is below
 stats.TAIL_INDEX_RELIABLE; this test checks that the rule flags the case where the coverage is below
-90 % and passes the case where it is not.  Measured (seed of this test): coverage 0.780 at a = 1.5 and
-0.925 at a = 3, the Hill index flagged 97.5 % and 0.5 % of the samples; another seed gave 0.725 and 0.905.
-BCa (scipy.stats.bootstrap) reached 0.80 at a = 1.5: no bootstrap variant reaches 90 % there.
+90 % and passes the case where it is not (the coverages it measures are quoted in physics.md 6.4).
 """
 import math
 

@@ -1,4 +1,4 @@
-"""The built-in defaults in a non-editable install (issue 15): the build puts configs/paper.yaml into the
+"""The built-in defaults in a non-editable install: the build puts configs/paper.yaml into the
 package, and the code reads it from there when the repository's configs/ is not beside the package."""
 import os
 import subprocess

@@ -198,9 +198,9 @@ def test_reduce_rejects_incomplete_sets(files, capsys):
 
 
 # ------------------------------------------------------------------------------------------------
-# Streamed reduction (issue 14): the frames are read a block of realizations at a time, one chunk file at a
-# time; the products must not depend on the blocks, the files or their order, and the frame sums must be
-# the whole-array sums in realization order, bit for bit.
+# Streamed reduction (design.md 2, pipeline/products/ensemble.py): the frames are read a block of realizations
+# at a time, one chunk file at a time; the products must not depend on the blocks, the files or their order,
+# and the frame sums must be the whole-array sums in realization order, bit for bit.
 # ------------------------------------------------------------------------------------------------
 
 

@@ -192,7 +192,7 @@ def test_a_stage_hashes_every_module_its_jobs_import(finished, stage):
 
 
 # ------------------------------------------------------------------------------------------------
-# --config merges key by key, over the study (issue 14: the shallow merge reset sibling keys)
+# --config merges key by key, over the study (design.md 3: a shallow merge would reset the sibling keys)
 # ------------------------------------------------------------------------------------------------
 
 

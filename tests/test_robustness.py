@@ -1,4 +1,5 @@
-"""Bad input, failing realizations, interrupted jobs, unwritable outputs (issue: robustness)."""
+"""Bad input, failing realizations, interrupted jobs, unwritable outputs: one-line errors with their exit codes,
+nothing half-written (design.md 4)."""
 import os
 import signal
 import subprocess

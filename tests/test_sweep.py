@@ -1,4 +1,4 @@
-"""Sweeps over config keys (issue 14): validation, expansion, the workflow and the stacked summary."""
+"""Sweeps over config keys (design.md 3): validation, expansion, the workflow and the stacked summary."""
 import os
 import subprocess
 import sys

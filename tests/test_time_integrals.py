@@ -1,5 +1,5 @@
 """Exact per-step time integrals, output-schedule independence and the tracer of injected material
-(issue 12; physics.md 4.5, 5.2, 6.4).
+(physics.md 4.5, 5.2, 6.4).
 
 - The accumulators T_ps_int, rate_int, bed_time are the rectangle rule with the step's end value:
   sum_n dt_n f(t_{n+1}) over the steps whose end state holds bed material in the cell.  Checked against
