@@ -152,7 +152,7 @@ def test_defaults_equal_design_yaml_plus_extensions():
     for (block, key), value in PAPER_VS_DESIGN.items():
         assert expected[block][key] != value
         expected[block][key] = value
-    # extension blocks outside design.md section 3 (issue 13: rare_event)
+    # the extension block outside design.md section 3: rare_event (subset simulation, physics.md 6.5)
     assert {k: v for k, v in DEFAULTS.items() if k != "rare_event"} == expected
     assert DEFAULTS["rare_event"]["method"] == "subset" and DEFAULTS["rare_event"]["p0"] == 0.1
     # same types too (floats stay floats, ints stay ints), so the YAML reads like the design text
