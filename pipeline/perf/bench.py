@@ -42,8 +42,11 @@ from solver.integrate import integrate
 from solver.params import Params
 
 from . import machine
+from ..config import DEFAULTS_FILE
 
-PAPER_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
+#: the paper study: the config module's default file (the packaged copy in an installed package,
+#: configs/paper.yaml in a checkout)
+PAPER_CONFIG = Path(DEFAULTS_FILE)
 BENCH_SIGMA = 0.03  # the middle of the paper's sweep
 # the benchmark fixes the step count through t_end = steps * cfl dx / C_EST (the bed's frozen sound speed
 # is about 3000 m/s; the actual step count is measured and used)

@@ -126,10 +126,13 @@ def _itemsize(cfg) -> int:
 
 
 def steps_per_realization(cfg) -> int:
+    """CFL time steps of one run: t_end (max wave speed) / (cfl dx) + 1, the sound speed that of the solid
+    in the undisturbed bed (:func:`pipeline.run.parameters.undisturbed_bed`)."""
+    from ..run.parameters import undisturbed_bed
+
     solid = cfg.materials.solid
-    p0 = cfg.initial.p if cfg.initial.p is not None else 1.0e5
-    rho = cfg.initial.rho_s or solid.rho
-    c_s = math.sqrt(max(solid.gamma * (p0 + solid.p_inf) / rho, 0.0))
+    bed = undisturbed_bed(cfg)
+    c_s = math.sqrt(max(solid.gamma * (bed.p + solid.p_inf) / bed.rho_s, 0.0))  # m s-1
     speeds = [abs(s.velocity or 0.0) for s in (cfg.boundary.left, cfg.boundary.right)]
     if cfg.initial.type == "uniform":
         speeds.append(abs(cfg.initial.u or 0.0))
@@ -138,7 +141,10 @@ def steps_per_realization(cfg) -> int:
 
 
 def _frames(cfg) -> int:
-    return int(math.floor(cfg.time.t_end / cfg.time.output_interval + 1e-9)) + 1
+    """Saved frames of a run: those of :func:`pipeline.run.parameters.output_times`."""
+    from ..run.parameters import output_times
+
+    return int(output_times(cfg).size)
 
 
 def estimate(cfg) -> Estimate:

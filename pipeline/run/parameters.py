@@ -5,6 +5,7 @@ time, energy budget).  Reason to change: the mapping of the config contract onto
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -43,12 +44,36 @@ def solver_params(cfg) -> Params:
     )
 
 
-def reference_state(cfg):
-    """Pre-shock (p0, rho_s0) of the core-temperature Hugoniot (physics.md 5.3): the undisturbed bed."""
+class BedState(NamedTuple):
+    """The state of the undisturbed bed (SI units)."""
+
+    alpha_s: float  # solid volume fraction, 1
+    p: float  # pressure, Pa
+    rho_s: float  # solid material density, kg m-3
+    rho_g: float  # gas density, kg m-3
+    u: float  # velocity, m s-1
+
+
+def undisturbed_bed(cfg) -> BedState:
+    """The undisturbed bed ahead of the compaction front: the right state of a Riemann problem, else the
+    uniform initial state, its alpha_s the mean of the porosity block if there is one and its phase
+    densities ``materials.<phase>.rho`` where ``initial`` gives none.  The pre-shock state of the
+    core-temperature Hugoniot (physics.md 5.3), of the initial relaxation time (1.3), of the pore number
+    density (5.1) and of the cost model's sound speed."""
     ini = cfg.initial
     if ini.type == "riemann":
-        return ini.right.p, ini.right.rho_s
-    return ini.p, (ini.rho_s if ini.rho_s is not None else cfg.materials.solid.rho)
+        r = ini.right
+        return BedState(r.alpha_s, r.p, r.rho_s, r.rho_g, r.u)
+    m = cfg.materials
+    return BedState(cfg.porosity.mean if cfg.porosity is not None else ini.alpha_s, ini.p,
+                    ini.rho_s if ini.rho_s is not None else m.solid.rho,
+                    ini.rho_g if ini.rho_g is not None else m.gas.rho, ini.u)
+
+
+def reference_state(cfg):
+    """Pre-shock (p0, rho_s0) of the core-temperature Hugoniot (physics.md 5.3): the undisturbed bed."""
+    bed = undisturbed_bed(cfg)
+    return bed.p, bed.rho_s
 
 
 def cell_centres(cfg) -> np.ndarray:
@@ -56,19 +81,25 @@ def cell_centres(cfg) -> np.ndarray:
 
 
 def output_times(cfg) -> np.ndarray:
-    """0, dt_out, 2 dt_out, ... and t_end exactly (the last interval may be shorter)."""
+    """0, dt_out, 2 dt_out, ... and t_end exactly (the last interval may be shorter): the saved frames
+    (physics.md 4.4.1), s."""
     t_end, dt = cfg.time.t_end, cfg.time.output_interval
     n = max(1, math.ceil(t_end / dt - 1e-9))
     return np.minimum(np.arange(n + 1) * dt, t_end)
 
 
+def probe_frame(cfg, t=None) -> int:
+    """Index of the probe frame: the saved frame at or just below ``analysis.probe.t`` (physics.md 6.4),
+    in the output times ``t`` (s; default :func:`output_times`).  A relative tolerance of 1e-9 keeps a probe
+    time that is a multiple of the output interval on its own frame, which the rounding of ``k dt_out``
+    may put a few ulp above it."""
+    t = output_times(cfg) if t is None else np.asarray(t)
+    return int(np.searchsorted(t, cfg.analysis.probe.t * (1 + 1e-9), side="right") - 1)
+
+
 def mean_porosity(cfg) -> float:
     """alpha_g of the mean bed, which fixes the pore number density N_g (physics.md 5.1)."""
-    if cfg.initial.type == "riemann":
-        return 1.0 - cfg.initial.right.alpha_s
-    if cfg.porosity is not None:
-        return 1.0 - cfg.porosity.mean
-    return 1.0 - cfg.initial.alpha_s
+    return 1.0 - undisturbed_bed(cfg).alpha_s
 
 
 def pore_number_density(cfg) -> float:
@@ -91,11 +122,10 @@ def initial_state(cfg, prm: Params, alpha_s=None) -> np.ndarray:
 
         return conserved_state(side("alpha_s"), side("rho_s"), side("rho_g"), side("u"), side("p"),
                                n_pores, prm)
-    rho_s = ini.rho_s if ini.rho_s is not None else cfg.materials.solid.rho
-    rho_g = ini.rho_g if ini.rho_g is not None else cfg.materials.gas.rho
+    bed = undisturbed_bed(cfg)
     if alpha_s is None:
         alpha_s = np.full((nx, 1), ini.alpha_s)
-    return conserved_state(alpha_s, rho_s, rho_g, ini.u, ini.p, n_pores, prm)
+    return conserved_state(alpha_s, bed.rho_s, bed.rho_g, bed.u, bed.p, n_pores, prm)
 
 
 def initial_relaxation_time(cfg) -> float:
@@ -104,13 +134,7 @@ def initial_relaxation_time(cfg) -> float:
     if cfg.model.tau:
         return float(cfg.model.tau)
     m = cfg.materials
-    ini = cfg.initial
-    if ini.type == "riemann":
-        a, p, rs, rg = ini.right.alpha_s, ini.right.p, ini.right.rho_s, ini.right.rho_g
-    else:
-        a, p = (cfg.porosity.mean if cfg.porosity is not None else ini.alpha_s), ini.p
-        rs = ini.rho_s if ini.rho_s is not None else m.solid.rho
-        rg = ini.rho_g if ini.rho_g is not None else m.gas.rho
+    a, p, rs, rg, _ = undisturbed_bed(cfg)
     n_pores = pore_number_density(cfg)
     ag = 1.0 - a
     s_i = (4.0 * math.pi * n_pores) ** (1.0 / 3.0) * (3.0 * ag) ** (2.0 / 3.0)
