@@ -33,7 +33,9 @@ porosity:
 monte_carlo: {realizations: 200, chunk_size: 200, seed: 20190624, max_failed_fraction: 0.05}
 analysis:
   T_ig: [600.0, 650.0, 700.0, 750.0]
-  probe: {x: auto, t: 20.2e-6, follow_front: true, front_window: 1.6e-4}   # front_window: m, +-2 cells of the 200-cell grid
+  # front_window (m, the same on every grid, also the convergence study's): covers the whole compaction wave
+  # (F2: 10-90 % width ~1 mm, T_ps peaks ~0.6 mm behind the mid-level crossing); +-0.16 mm sampled mid-front only
+  probe: {x: auto, t: 20.2e-6, follow_front: true, front_window: 1.0e-3}
 convergence:
   cells: [200, 400, 800, 1600]          # add 3200 for a further check (~4x the cost of 1600 per run)
   rate_factors: [0.3333333333333333, 1.0, 3.0]
@@ -41,7 +43,5 @@ convergence:
   mc_cells: [200, 400, 800]
   mc_sigma: [0.01, 0.03]
   mc_realizations: 200
-  front_window: 1.0e-3                  # m, the same on every grid: covers the whole compaction wave (F2: 10-90 % width ~1 mm,
-                                        # T_ps peaks ~0.6 mm behind the mid-level crossing); +-0.16 mm sampled mid-front only
   mc_flows: [kapila, finite_rate]       # the flows of the Monte Carlo part
   deterministic: true                   # false: the Monte Carlo part only (configs/pathwise.yaml)

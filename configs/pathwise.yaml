@@ -30,11 +30,10 @@ porosity:
 monte_carlo: {realizations: 40, chunk_size: 40, seed: 20190624, max_failed_fraction: 0.05}
 analysis:
   T_ig: [600.0, 610.0, 625.0, 650.0]    # K: around the F2 front's peak (~610 K) and the bed peaks (~620-640 K)
-  probe: {x: auto, t: 20.2e-6, follow_front: true, front_window: 1.0e-3}
+  probe: {x: auto, t: 20.2e-6, follow_front: true, front_window: 1.0e-3}   # m: the whole F2 compaction wave (as configs/converged.yaml)
 convergence:
   deterministic: false                  # the Monte Carlo part only
   mc_flows: [finite_rate]
   mc_cells: [200, 400, 800]             # + 1600: ~4x the cost of 800 per realization
   mc_sigma: [0.01, 0.05]
   mc_realizations: 40
-  front_window: 1.0e-3                  # m: the whole F2 compaction wave (as configs/converged.yaml)

@@ -254,6 +254,9 @@ def main(argv=None):
     except BadInput as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_INPUT
+    except NumericalFailure as e:
+        print(f"numerical failure: {e}", file=sys.stderr)
+        return EXIT_NUMERICAL
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -348,11 +351,7 @@ def _convergence(args):
             _check_output(fig)
     _progress(f"convergence {args.config}: grids {study['cells'] if study['deterministic'] else '(none)'}, "
               f"rate factors {study['rate_factors']}, Monte Carlo grids {study['mc_cells']}, flows {study['mc_flows']}")
-    try:
-        ds = run_study(cfg, study, jobs=args.jobs, log=lambda key, m: _progress(f"  {key}: {m}"))
-    except NumericalFailure as e:
-        print(f"numerical failure: {e}", file=sys.stderr)
-        return EXIT_NUMERICAL
+    ds = run_study(cfg, study, jobs=args.jobs, log=lambda key, m: _progress(f"  {key}: {m}"))
     write_netcdf(ds, args.output)
     from .studies.convergence import convergence_figure, pathwise_figure
 
@@ -416,11 +415,7 @@ def _simulate(args, cfg):
         extra = {"realization": args.realization, "sigma": cfg.porosity.sigma[args.sigma_index],
                  "rejections": int(rej[0])}
     _progress(f"simulate {args.config}: {cfg.grid.cells} cells to t = {cfg.time.t_end:g} s")
-    try:
-        ds = deterministic_dataset(cfg, alpha, extra_attrs=extra, threads=args.threads)
-    except NumericalFailure as e:
-        print(f"numerical failure: {e}", file=sys.stderr)
-        return EXIT_NUMERICAL
+    ds = deterministic_dataset(cfg, alpha, extra_attrs=extra, threads=args.threads)
     _write(ds, args.output, cfg.frame_dtype)
     _progress(f"wrote {args.output} ({int(ds['steps'])} steps, {ds.attrs['wall_time_s']:.2f} s)")
     return 0
@@ -502,7 +497,11 @@ def _reduce(args, cfg):
     _sigma_in_range(cfg, args.sigma_index)
     _check_inputs(args.chunks)
     _check_output(args.output)
-    return reduce_sigma(cfg, args.sigma_index, args.chunks, args.output)
+    out = reduce_sigma(cfg, args.sigma_index, args.chunks)
+    _write(out, args.output, "float64")
+    _progress(f"reduce sigma[{args.sigma_index}] = {float(out.sigma):g}: {int(out.n_realizations)} realizations, "
+              f"{int(out.n_failed)} failed -> {args.output}")
+    return 0
 
 
 def _summarize(args, cfg):
@@ -512,10 +511,16 @@ def _summarize(args, cfg):
     if cfg.sweep is not None:
         from .studies.sweep import summarize_sweep
 
-        return summarize_sweep(cfg, args.products, args.output)
+        s = summarize_sweep(cfg, args.products)
+        _write(s, args.output, "float64")
+        _progress(f"sweep summary over {len(cfg.sweep.points())} points x {s.sizes['sigma']} sigma -> {args.output}")
+        return 0
     from .products.summary import summarize
 
-    return summarize(cfg, args.products, args.output)
+    s = summarize(cfg, args.products)
+    _write(s, args.output, "float64")
+    _progress(f"summary over {s.sizes['sigma']} sigma values -> {args.output}")
+    return 0
 
 
 def _figures(args, cfg):
@@ -568,9 +573,6 @@ def _sensitivity_product(args, cfg):
         ds = sensitivity.sensitivity_product(cfg, args.chunks)
     except ValueError as e:
         raise BadInput(str(e)) from None
-    except NumericalFailure as e:
-        print(f"numerical failure: {e}", file=sys.stderr)
-        return EXIT_NUMERICAL
     _write(ds, args.output, "float64")
     if args.figure:
         sensitivity.plot_sensitivity(ds, args.figure)

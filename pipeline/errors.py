@@ -7,9 +7,31 @@ EXIT_INPUT = 2
 EXIT_NUMERICAL = 3
 
 
+import numpy as np
+
+
 class BadInput(Exception):
-    """A user error that is reported as one line and exit code 2."""
+    """A user error (bad arguments, unreadable or unsuitable input files, unwritable output) that the CLI
+    reports as ``error: <message>``, one line, and exit code 2.  The one user-error class of the library
+    besides :class:`pipeline.config.ConfigError` (config errors, reported one line per key)."""
 
 
 class NumericalFailure(RuntimeError):
-    """A deterministic run left the admissible set (exit code 3 at the CLI)."""
+    """A deterministic run left the admissible set, or too many realizations of an estimator failed
+    (:func:`check_failed_fraction`): exit code 3 at the CLI."""
+
+
+def check_failed_fraction(status, max_failed_fraction, what):
+    """The failure rule of every estimator (physics.md 6.7): the runs with ``status`` != 0 are left out and
+    counted; NumericalFailure when their fraction of the runs exceeds ``max_failed_fraction``
+    (``monte_carlo.max_failed_fraction``), the message naming ``what`` (e.g. "realizations failed at sigma
+    index 0"), the fraction and the status codes.  Returns the mask of the runs that did not fail."""
+    status = np.asarray(status)
+    failed = status != 0
+    n, n_failed = status.size, int(failed.sum())
+    frac = n_failed / n if n else 0.0
+    if frac > max_failed_fraction:
+        codes, counts = np.unique(status[failed], return_counts=True)
+        raise NumericalFailure(f"{n_failed} of {n} {what} ({frac:.1%} > monte_carlo.max_failed_fraction = "
+                               f"{max_failed_fraction}); status codes {dict(zip(codes.tolist(), counts.tolist()))}")
+    return ~failed

@@ -106,8 +106,9 @@ def test_monte_carlo_part_alone_on_physical_beds(tmp_path):
     per-realization values, and the figure is the pathwise one."""
     cfg = tmp_path / "c.yaml"
     text = (TINY.replace("field: {type: white_noise}", "field: {type: white_noise, grain_size: 1.0e-4}")
+            .replace("follow_front: true}", "follow_front: true, front_window: 5.0e-4}")
             .replace("mc_cells: [32, 64]", "mc_cells: [32, 64, 128]\n  deterministic: false\n"
-                     "  mc_flows: [finite_rate]\n  front_window: 5.0e-4"))
+                     "  mc_flows: [finite_rate]"))
     cfg.write_text(text)
     out, fig = tmp_path / "pathwise.nc", tmp_path / "pathwise.png"
     assert main(["convergence", str(cfg), "-s", "convergence.mc_realizations=6", "-o", str(out), "--figure",

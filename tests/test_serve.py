@@ -21,6 +21,7 @@ from pipeline.products import front  # noqa: E402
 from pipeline.products import blocks as products
 
 from pipeline.rare import study as rare_study
+from pipeline.run.parameters import probe_frame
 from pipeline.config import SOLVER_QUANTITIES, load_config  # noqa: E402
 
 STUDY = """\
@@ -93,7 +94,7 @@ def _simulated(cfg_path, work, overrides, normals):
             return np.stack([ds[v].values.T for v in ("alpha_s", "T_ps", "inflow_fraction")])[..., None]
 
         level = rare_study.mean_bed_front_level(cfg, {"frames": frames(mean)})
-        k = rare_study._probe_frame(cfg)
+        k = probe_frame(cfg)
         f = frames(real)[..., 0]
         cell = front.front_cell(f[0, k], level, front.first_bed_cell(f[2, k]))
         window = front.window_around(cell, front.window_half_cells(cfg.analysis.probe.front_window, cfg.dx),

@@ -139,16 +139,15 @@ def _sum_over_x(a: np.ndarray) -> np.ndarray:
 def evaluate(lcfg, alpha: np.ndarray, threads: int = 1) -> dict:
     """The quantities of the fields ``alpha`` (nx, n) on the level config ``lcfg``: (n,) arrays, and
     ``mean_time_above`` (n, thresholds); ``status``, ``work`` (cells x steps) and ``cpu_time`` (s, total)."""
-    from solver.state import BED_FRACTION
-
-    from ..products.front import first_bed_cell, front_cell, window_around, window_half_cells
-    from ..rare.study import _probe_frame, front_level
+    from ..products.front import front_peak, window_half_cells
+    from ..rare.study import front_level
+    from ..run.parameters import probe_frame
     from ..run.simulate import run_batch
 
     nx, n = alpha.shape
     half = window_half_cells(lcfg.analysis.probe.front_window, lcfg.dx)
     level = front_level(lcfg)
-    k_h = _probe_frame(lcfg)
+    k_h = probe_frame(lcfg)
     K = len(lcfg.analysis.T_ig)
     res = {q: np.full(n, np.nan) for q in ("peak_T_ps", "front_probe", "mean_rate_spacetime")}
     res["mean_time_above"] = np.full((n, K), np.nan)
@@ -165,13 +164,8 @@ def evaluate(lcfg, alpha: np.ndarray, threads: int = 1) -> dict:
         ok = st == 0
         a_h, T_h, f_h = (out["frames"][q, k_h, :, :m] for q in range(3))  # alpha_s, T_ps, inflow_fraction
         peak = np.full(m, np.nan)
-        for r in range(m):
-            c = front_cell(a_h[:, r], level, first_bed_cell(f_h[:, r]))
-            if c >= 0 and ok[r]:
-                w = window_around(c, half, nx)
-                bed_T = np.where(f_h[w, r] < BED_FRACTION, T_h[w, r], np.nan)
-                if np.isfinite(bed_T).any():
-                    peak[r] = np.nanmax(bed_T)
+        for r in np.flatnonzero(ok):
+            peak[r] = front_peak(a_h[:, r], T_h[:, r], f_h[:, r], level, half)[1]
         bed_time = _sum_over_x(out["bed_time"][:, :m])
         with np.errstate(invalid="ignore", divide="ignore"):
             res["peak_T_ps"][sl] = np.where(ok, out["T_ps_max"][:, :m].max(axis=0), np.nan)

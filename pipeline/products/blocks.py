@@ -7,15 +7,16 @@
   diagnostics;
 
 and the per-realization scalars computed from the solver's exact accumulators that several products use
-(:func:`rate_integral`, :func:`residence_time`).
+(:func:`pooled_exceedance`, :func:`rate_integral`, :func:`residence_time`).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from . import stats
+from ..run.netcdf import BED_RULE
 
-BED = "inflow_fraction < 0.5 (bed material; material injected through the piston face excluded)"
+BED = f"{BED_RULE} (bed material; material injected through the piston face excluded)"
 FRAME_NOTE = ("sampled at the saved frames (time.output_interval; linear interpolation in time between the two "
               "time steps around each output time), not a time average")
 QUANTILES = np.array([0.5, 0.9, 0.99])
@@ -115,6 +116,16 @@ def mean_interval(per_realization, name, units, long_name, comment=""):
         f"{name}_quantile": (dims + ("quantile",), quant if v.ndim == 2 else quant[0], {"units": units, "long_name": f"quantiles of the per-realization values of {name}"}),
     }
 
+
+
+def pooled_exceedance(time_above, bed_time):
+    """Per realization, the pooled space-time fraction of bed material with T_ps > T_ig (physics.md 6.4):
+    sum_x time_above / sum_x bed_time, time-weighted over every step.  ``time_above`` (realization, x,
+    T_ig) and ``bed_time`` (realization, x), both s, are the solver's exact accumulators, which count a
+    step only where the cell holds bed material at its end; returns (realization, T_ig), 1."""
+    time_above = np.asarray(time_above, dtype=np.float64)
+    bed_time = np.asarray(bed_time, dtype=np.float64)
+    return time_above.sum(axis=1) / bed_time.sum(axis=1)[:, None]
 
 
 def rate_integral(rate_time_integral, dx, axis=-1):

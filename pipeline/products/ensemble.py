@@ -25,6 +25,7 @@ import xarray as xr
 
 from solver.state import BED_FRACTION
 
+#: the saved fields the frame statistics read, which every product needs (pipeline.products.reduce checks them)
 FRAME_FIELDS = ("alpha_s", "T_ps", "rate", "inflow_fraction")
 #: realizations read and added per block: 64 paper realizations of 4 fields are about 35 MB in float32 on
 #: disk and 70 MB per float64 copy

@@ -1,6 +1,8 @@
 """The compaction front and the bed material in one realization's (or the ensemble mean's) profile at one
-saved frame (physics.md 4.5, 11): the first bed cell from the piston, the front cell and its interpolated
-position, and the front level (halfway between the initial and the compacted alpha_s)."""
+saved frame (physics.md 4.5, 6.4, 11): the first bed cell from the piston, the front cell and its interpolated
+position, the front level (halfway between the initial and the compacted alpha_s) and the front-following
+probe (the peak T_ps of bed material within a window of the front).  Every product, study and estimator
+that locates a front calls these."""
 from __future__ import annotations
 
 import numpy as np
@@ -27,9 +29,11 @@ def front_cell(alpha, level, start=0):
 
 
 def front_position(alpha, x, level, start=0):
-    """Interpolated position where alpha_s first falls below ``level`` (from the piston); NaN if it never does."""
+    """Interpolated position (m) where alpha_s first falls below ``level`` (from ``start``, the first bed
+    cell, towards the wall), between the front cell and the cell before it; NaN if it never does, or if it
+    is below the level from ``start`` on (no compacted bed to interpolate from)."""
     i = front_cell(alpha, level, start)
-    if i <= 0:
+    if i <= start:
         return np.nan
     f = (alpha[i - 1] - level) / (alpha[i - 1] - alpha[i])
     return x[i - 1] + f * (x[i] - x[i - 1])
@@ -52,3 +56,17 @@ def window_half_cells(front_window, dx):
 def window_around(cell, half, nx):
     """The cells within ``half`` cells of ``cell`` on a grid of ``nx`` cells, as a slice."""
     return slice(max(cell - half, 0), min(cell + half + 1, nx))
+
+
+def front_peak(alpha, T, inflow, level, half):
+    """The front-following probe of one realization's profiles at t_h (physics.md 11): ``(cell, peak)``,
+    the front cell (:func:`front_cell` at ``level``, searched from :func:`first_bed_cell`; -1 if none) and
+    the peak T_ps (K) of the bed material within ``half`` cells of it (:func:`window_around`); the peak is
+    NaN without a front or without bed material in the window."""
+    inflow = np.asarray(inflow)
+    cell = front_cell(alpha, level, first_bed_cell(inflow))
+    if cell < 0:
+        return cell, np.nan
+    w = window_around(cell, half, len(alpha))
+    bed_T = np.where(inflow[w] < BED_FRACTION, np.asarray(T)[w], np.nan)
+    return cell, (float(np.nanmax(bed_T)) if np.isfinite(bed_T).any() else np.nan)

@@ -32,7 +32,6 @@ physics.md 6.4 and 11:
 """
 from __future__ import annotations
 
-import sys
 from contextlib import contextmanager
 
 import dask
@@ -43,15 +42,16 @@ import xarray as xr
 from solver.state import BED_FRACTION
 
 from . import stats
-from .ensemble import dataset_blocks, file_blocks, file_realizations, frame_statistics, in_realization_order
-from ..errors import EXIT_INPUT, EXIT_NUMERICAL
-from .front import first_bed_cell, front_cell, front_levels, front_position, window_around, window_half_cells
-from ..run.netcdf import global_attrs, write_netcdf
-from ..run.parameters import energy_budget
-from .blocks import BED, FRAME_NOTE, QUANTILES, kde_block, mean_interval, rate_integral, residence_block
+from .ensemble import FRAME_FIELDS, dataset_blocks, file_blocks, file_realizations, frame_statistics, in_realization_order
+from ..errors import BadInput, check_failed_fraction
+from .front import first_bed_cell, front_levels, front_peak, front_position, window_half_cells
+from ..run.netcdf import global_attrs
+from ..run.parameters import energy_budget, probe_frame
+from .blocks import (BED, FRAME_NOTE, QUANTILES, kde_block, mean_interval, pooled_exceedance, rate_integral,
+                     residence_block)
 
 PROBE_OFFSETS = np.arange(-2, 3)
-REQUIRED_FIELDS = ("alpha_s", "T_ps", "rate", "inflow_fraction")
+REQUIRED_FIELDS = FRAME_FIELDS
 REQUIRED_VARS = ("status", "time_above", "longest_above", "T_ps_max", "E_hs_max", "energy_budget_exceeded",
                  "alpha_s_initial", "rejections",
                  "sigma", "T_ps_time_integral", "rate_time_integral", "bed_time")
@@ -60,10 +60,6 @@ REQUIRED_VARS = ("status", "time_above", "longest_above", "T_ps_max", "E_hs_max"
 #: 1 MiB kept about 3 MB per file; a reduction reads every disk chunk (one realization of one variable) whole
 #: and once, so a cache saves nothing.
 READ_CHUNK_CACHE_BYTES = 0
-
-
-class ReductionError(ValueError):
-    """Inputs that cannot be reduced (wrong files, missing fields): exit code 2 at the CLI."""
 
 
 @contextmanager
@@ -103,25 +99,25 @@ def _gather(ds, name, index, dims):
 
 
 def _check_inputs(cfg, ds, sigma_index):
-    """ReductionError unless ``ds`` holds the chunk files of sigma[sigma_index] of this config; the status."""
+    """BadInput unless ``ds`` holds the chunk files of sigma[sigma_index] of this config; the status."""
     missing = [f for f in REQUIRED_FIELDS if f not in ds]
     if missing:
-        raise ReductionError(f"output.fields: the products need {', '.join(REQUIRED_FIELDS)}; "
+        raise BadInput(f"output.fields: the products need {', '.join(REQUIRED_FIELDS)}; "
                              f"the chunk files lack {', '.join(missing)}")
     missing = [v for v in REQUIRED_VARS if v not in ds.variables]
     if missing:
-        raise ReductionError(f"these are not hotspots chunk files: {', '.join(missing)} missing")
+        raise BadInput(f"these are not hotspots chunk files: {', '.join(missing)} missing")
     sig = cfg.porosity.sigma[sigma_index]
     if not np.isclose(float(ds.sigma), sig):
-        raise ReductionError(f"chunk files hold sigma = {float(ds.sigma):g}, config sigma[{sigma_index}] = {sig:g}")
+        raise BadInput(f"chunk files hold sigma = {float(ds.sigma):g}, config sigma[{sigma_index}] = {sig:g}")
     T_ig = np.asarray(cfg.analysis.T_ig, float)
     if not np.allclose(ds.T_ig.values, T_ig):
-        raise ReductionError("analysis.T_ig: chunk files were run with other thresholds; rerun the chunks")
+        raise BadInput("analysis.T_ig: chunk files were run with other thresholds; rerun the chunks")
     status = ds.status.values
     n_total = status.size
     expected = cfg.monte_carlo.realizations
     if n_total != expected or not np.array_equal(np.sort(ds.realization.values), np.arange(expected)):
-        raise ReductionError(f"chunk files hold {n_total} realizations, expected 0..{expected - 1} exactly once")
+        raise BadInput(f"chunk files hold {n_total} realizations, expected 0..{expected - 1} exactly once")
     return status
 
 
@@ -161,7 +157,7 @@ def _probe_products(cfg, fs, x, k_h, T_ig):
     x_front = front_position(mean_alpha[:, k_h], x, level, start)
     if cfg.analysis.probe.x == "auto":
         if not np.isfinite(x_front):
-            raise ReductionError("analysis.probe: no compaction front in the ensemble mean at t_h; choose probe.x")
+            raise BadInput("analysis.probe: no compaction front in the ensemble mean at t_h; choose probe.x")
         i_h = int(np.argmin(np.abs(x - x_front)))  # the cell centre nearest to the mean front
     else:
         i_h = int(np.argmin(np.abs(x - float(cfg.analysis.probe.x))))
@@ -178,13 +174,10 @@ def _probe_products(cfg, fs, x, k_h, T_ig):
     data["probe_offset_exceedance_lo"] = (("offset", "T_ig"), lo_o, {"units": "1", "long_name": "Wilson 95 % interval of probe_offset_exceedance, lower"})
     data["probe_offset_exceedance_hi"] = (("offset", "T_ig"), hi_o, {"units": "1", "long_name": "Wilson 95 % interval of probe_offset_exceedance, upper"})
     if cfg.analysis.probe.follow_front:
-        own = np.array([front_cell(a_h[r], level, first_bed_cell(f_h[r])) for r in range(n_ok)], dtype=np.int64)
         half = window_half_cells(cfg.analysis.probe.front_window, cfg.dx)
-        peak = np.full(n_ok, np.nan)
-        for r in range(n_ok):
-            if own[r] >= 0:
-                peak[r] = np.nanmax(np.r_[T_h[r, window_around(own[r], half, nx)], -np.inf])
-        peak[~np.isfinite(peak)] = np.nan
+        probes = [front_peak(a_h[r], T_h[r], f_h[r], level, half) for r in range(n_ok)]
+        own = np.array([c for c, _ in probes], dtype=np.int64)
+        peak = np.array([p for _, p in probes], dtype=np.float64)
         data.update(kde_block(peak, "front", T_ig))
         data["front_samples"] = (("realization_ok",), peak, {"units": "K", "long_name": f"peak T_ps within +-{half} cells (analysis.probe.front_window = {cfg.analysis.probe.front_window:g} m) of each realization's own front at t_h (bed material only)"})
         data["front_cell"] = (("realization_ok",), own, {"units": "1", "long_name": "each realization's front cell at t_h (-1: none)"})
@@ -211,7 +204,7 @@ def _accumulator_products(cfg, ds, ok_idx, T_ig) -> dict:
     # accumulator counts a step only where the cell holds bed material at its end (solver hotspot_step)
     bed_total = bt.sum(axis=1)  # (realization,): bed space-time, s (per cell width)
     step_note = f"exact per-step integral (every time step, the step's end value), {BED}"
-    data.update(mean_interval(ta_v.sum(axis=1) / bed_total[:, None], "pooled_exceedance", "1",
+    data.update(mean_interval(pooled_exceedance(ta_v, bt), "pooled_exceedance", "1",
                                "pooled space-time fraction of bed material with T_ps > T_ig (time-weighted, every step)",
                                "per realization sum_x time_above / sum_x bed_time; " + step_note))
     data.update(mean_interval((ta_v > 0).mean(axis=1), "fraction_any_above", "1",
@@ -270,7 +263,7 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int, files=None) -> xr.Data
     t = ds.t.values
     x = ds.x.values
     nx = x.size
-    k_h = int(np.searchsorted(t, cfg.analysis.probe.t * (1 + 1e-9), side="right") - 1)
+    k_h = probe_frame(cfg, t)
     # the frames, a block of realizations at a time: the maps are means over the realizations that hold bed
     # material at (x, t); the realizations left are finite by their status (the solver's guards)
     ok_real = ds.realization.values[ok_idx]
@@ -328,42 +321,15 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int, files=None) -> xr.Data
     return out
 
 
-def _write(ds, output) -> bool:
-    try:
-        write_netcdf(ds, output, "float64")
-    except OSError as e:
-        print(f"error: {output}: cannot write: {e.strerror or e}", file=sys.stderr)
-        return False
-    return True
-
-
-def reduce_sigma(cfg, sigma_index, files, output) -> int:
-    """CLI entry of ``hotspots reduce``: returns the exit code."""
+def reduce_sigma(cfg, sigma_index, files) -> xr.Dataset:
+    """``hotspots reduce``: the products of the chunk files ``files`` of sigma[sigma_index].  Raises BadInput
+    for files that cannot be opened or reduced, NumericalFailure above monte_carlo.max_failed_fraction of
+    failed realizations (physics.md 6.7); the CLI writes the result."""
     with small_chunk_cache():
-        return _reduce_sigma(cfg, sigma_index, files, output)
-
-
-def _reduce_sigma(cfg, sigma_index, files, output) -> int:
-    try:
-        ds = open_chunks(files)
-    except (OSError, ValueError) as e:
-        print(f"error: cannot open the chunk files: {e}", file=sys.stderr)
-        return EXIT_INPUT
-    n_failed = int((ds.status.values != 0).sum())
-    frac = n_failed / ds.sizes["realization"]
-    if frac > cfg.monte_carlo.max_failed_fraction:
-        codes, counts = np.unique(ds.status.values[ds.status.values != 0], return_counts=True)
-        print(f"numerical failure: {n_failed} of {ds.sizes['realization']} realizations failed at sigma index "
-              f"{sigma_index} ({frac:.1%} > monte_carlo.max_failed_fraction = {cfg.monte_carlo.max_failed_fraction}); "
-              f"status codes {dict(zip(codes.tolist(), counts.tolist()))}", file=sys.stderr)
-        return EXIT_NUMERICAL
-    try:
-        out = reduce_dataset(cfg, ds, sigma_index, files)
-    except ReductionError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return EXIT_INPUT
-    if not _write(out, output):
-        return EXIT_INPUT
-    print(f"[hotspots] reduce sigma[{sigma_index}] = {float(out.sigma):g}: {int(out.n_realizations)} realizations, "
-          f"{int(out.n_failed)} failed -> {output}", file=sys.stderr)
-    return 0
+        try:
+            ds = open_chunks(files)
+        except (OSError, ValueError) as e:
+            raise BadInput(f"cannot open the chunk files: {e}") from None
+        check_failed_fraction(ds.status.values, cfg.monte_carlo.max_failed_fraction,
+                              f"realizations failed at sigma index {sigma_index}")
+        return reduce_dataset(cfg, ds, sigma_index, files)

@@ -2,18 +2,17 @@
 stacked along ``sigma`` (design.md 5); the per-sigma products come from pipeline.products.reduce."""
 from __future__ import annotations
 
-import sys
-
 import xarray as xr
 
-from .reduce import _write
+from ..errors import BadInput
 from ..run.netcdf import global_attrs
 
 SUMMARY_EXCLUDE_DIMS = {"x", "t", "probe_T_grid", "front_T_grid", "tau_point", "realization_ok", "offset", "failed"}
 
 
-def summarize(cfg, files, output) -> int:
-    """CLI entry of ``hotspots summarize``: stack the scalar and per-threshold products along sigma."""
+def summarize(cfg, files) -> xr.Dataset:
+    """``hotspots summarize``: the scalar and per-threshold products of ``files`` stacked along sigma;
+    BadInput unless they are one readable product per sigma of ``cfg`` (the CLI writes the result)."""
     parts = []
     for f in files:
         try:
@@ -24,14 +23,11 @@ def summarize(cfg, files, output) -> int:
                 part = p[keep].load()
                 parts.append(part.drop_vars([c for c in part.coords if set(part[c].dims) & SUMMARY_EXCLUDE_DIMS]))
         except (OSError, ValueError) as e:
-            print(f"error: {f}: cannot read a product: {e}", file=sys.stderr)
-            return 2
+            raise BadInput(f"{f}: cannot read a product: {e}") from None
     parts.sort(key=lambda p: int(p.sigma_index))
     idx = [int(p.sigma_index) for p in parts]
     if idx != list(range(len(cfg.porosity.sigma))):
-        print(f"error: summarize needs one product per sigma index 0..{len(cfg.porosity.sigma) - 1}, got {idx}",
-              file=sys.stderr)
-        return 2
+        raise BadInput(f"summarize needs one product per sigma index 0..{len(cfg.porosity.sigma) - 1}, got {idx}")
     s = xr.concat(parts, dim="sigma", coords="minimal", compat="override", join="override")
     s = s.drop_vars("sigma_index", errors="ignore")
     s.encoding = {}  # the per-sigma files declare their empty "failed" dimension unlimited
@@ -49,7 +45,4 @@ def summarize(cfg, files, output) -> int:
     else:
         s.attrs["energy_budget_note"] = ("energy_budget_exceeded = 1 means the hot-spot model deposited more heat than the "
                                          "shock delivers (u_p^2/2): the preset is not energy-consistent")
-    if not _write(s, output):
-        return 2
-    print(f"[hotspots] summary over {len(parts)} sigma values -> {output}", file=sys.stderr)
-    return 0
+    return s

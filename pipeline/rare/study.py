@@ -42,8 +42,8 @@ import xarray as xr
 
 from . import subset as rare
 from ..run.fields import field_normals, porosity_from_normals
-from ..run.netcdf import global_attrs
-from ..run.parameters import FIELD_CODE, initial_state, output_times, solver_params
+from ..run.netcdf import BED_RULE, global_attrs
+from ..run.parameters import probe_frame
 
 #: Spawn-key tag of the subset-simulation streams (issue number 13; plain Monte Carlo keys have length 2).
 RARE_TAG = 13
@@ -51,14 +51,9 @@ RARE_TAG = 13
 BATCH = 128
 PERFORMANCES = ("T_ps_max", "front_probe")
 G_META = {
-    "T_ps_max": "max over bed cells (inflow_fraction < 0.5) and all steps of T_ps",
+    "T_ps_max": f"max over bed cells ({BED_RULE}) and all steps of T_ps",
     "front_probe": "peak T_ps within analysis.probe.front_window (whole cells) of the realization's own front at t_h",
 }
-
-
-def _probe_frame(cfg) -> int:
-    t = output_times(cfg)
-    return int(np.searchsorted(t, cfg.analysis.probe.t * (1 + 1e-9), side="right") - 1)
 
 
 _FRONT_LEVEL: dict = {}
@@ -79,22 +74,25 @@ def mean_bed(cfg) -> np.ndarray:
 
 def mean_bed_front_level(cfg, out, lane: int = 0) -> float:
     """:func:`front_level` from a solver result (of :func:`_solve`) whose lane ``lane`` is the mean bed."""
-    from ..products.front import first_bed_cell
+    from ..products.front import first_bed_cell, front_levels
 
-    a_h = out["frames"][0, _probe_frame(cfg), :, lane]
-    start = first_bed_cell(out["frames"][2, _probe_frame(cfg), :, lane])
+    k_h = probe_frame(cfg)
+    a_h = out["frames"][0, k_h, :, lane]
+    start = first_bed_cell(out["frames"][2, k_h, :, lane])
     if start >= a_h.size:  # no bed material left at t_h (a failed mean bed): no front level
         return math.nan
-    return 0.5 * (cfg.porosity.mean + float(np.max(a_h[start:])))
+    return front_levels(a_h, cfg.porosity.mean, start)[1]
 
 
-def _solve(cfg, alpha, threads):
-    from solver.integrate import integrate
+#: the saved fields of a run of the performance functions, in the order of its frames
+SOLVE_FIELDS = ("alpha_s", "T_ps", "inflow_fraction")
 
-    prm = solver_params(cfg)
-    U = initial_state(cfg, prm, alpha)
-    ids = [FIELD_CODE["alpha_s"], FIELD_CODE["T_ps"], FIELD_CODE["inflow_fraction"]]
-    return integrate(U, output_times(cfg), prm, ids, np.asarray(cfg.analysis.T_ig, float), threads=threads)
+
+def _solve(cfg, alpha, threads, labels=None):
+    """:func:`pipeline.run.simulate.run_batch` of the fields ``alpha`` (nx, R), saving ``SOLVE_FIELDS``."""
+    from ..run.simulate import run_batch
+
+    return run_batch(cfg, alpha, threads, labels, SOLVE_FIELDS)
 
 
 def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: bool = False) -> dict:
@@ -106,14 +104,14 @@ def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: boo
     it (the value :func:`front_level` gives, without a solver call of its own: lanes are independent, so its bits
     are those of a run alone).  Worth it where the batches are small, since a batch is padded to whole vectors.
     """
-    from ..products.front import first_bed_cell, front_cell, window_around, window_half_cells
+    from ..products.front import front_peak, window_half_cells
     from ..products.blocks import rate_integral, residence_time
 
-    nx, n = alpha.shape
+    n = alpha.shape[1]
     half = window_half_cells(cfg.analysis.probe.front_window, cfg.dx)
     extra = int(with_mean_bed and cfg.to_yaml() not in _FRONT_LEVEL)
     level = None if extra else front_level(cfg)
-    k_h = _probe_frame(cfg)
+    k_h = probe_frame(cfg)
     res = {"T_ps_max": np.full(n, -np.inf), "front_probe": np.full(n, -np.inf),
            "status": np.zeros(n, dtype=np.int32), "rate_integral": np.full(n, np.nan),
            "residence_time": np.full((len(cfg.analysis.T_ig), n), np.nan)}
@@ -125,7 +123,7 @@ def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: boo
         out = _solve(cfg, fields, threads)
         if extra and b0 == 0:
             level = _FRONT_LEVEL[cfg.to_yaml()] = mean_bed_front_level(cfg, out, 0)
-            out = {k: v[..., 1:] for k, v in out.items()}
+            out = {k: (v[..., 1:] if isinstance(v, np.ndarray) else v) for k, v in out.items()}
         m = sl.stop - sl.start
         st = out["status"][:m]
         res["rate_integral"][sl] = np.where(st == 0, rate_integral(out["rate_int"][:, :m], cfg.dx, axis=0), np.nan)
@@ -134,10 +132,10 @@ def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: boo
         tmax = out["T_ps_max"][:, :m].max(axis=0)  # the accumulator counts bed material only
         a_h, T_h, f_h = (out["frames"][q, k_h, :, :m] for q in range(3))
         peak = np.full(m, -np.inf)
-        for r in range(m):
-            c = front_cell(a_h[:, r], level, first_bed_cell(f_h[:, r]))
-            if c >= 0 and st[r] == 0:
-                peak[r] = T_h[window_around(c, half, nx), r].max()
+        for r in np.flatnonzero(st == 0):
+            _, p = front_peak(a_h[:, r], T_h[:, r], f_h[:, r], level, half)
+            if np.isfinite(p):
+                peak[r] = p
         res["T_ps_max"][sl] = np.where(st == 0, tmax, -np.inf)
         res["front_probe"][sl] = peak
         res["status"][sl] = st
@@ -405,7 +403,7 @@ def rare_product(cfg, level_files) -> xr.Dataset:
         "n_per_level": cfg.rare_event.n_per_level,
         "input_map": ("white noise: inverse-CDF map of the truncated normal marginal (exact law of the rejection sampler); "
                       "correlated fields: truncation as part of the event, P divided by the level-0 fraction inside the bounds"),
-        "bed_material": "T_ps_max counts a cell only while it holds bed material (inflow_fraction < 0.5); the front "
+        "bed_material": f"T_ps_max counts a cell only while it holds bed material ({BED_RULE}); the front "
                         "probe searches the front from the first bed cell",
         "interval": "log-normal: P exp(+-1.96 sqrt(log(1 + CoV^2)))",
     })

@@ -34,7 +34,7 @@ FIELD_META = {
     "rate": ("s-1", "Arrhenius reaction rate"),
     "E_hs": ("J kg-1", "hot-spot heat per unit solid mass"),
     "inflow_fraction": ("1", "fraction of material that entered through the piston face (passive tracer; "
-                             "bed material where < 0.5)"),
+                             f"bed material where < {S.BED_FRACTION:g})"),
     "T_c": ("K", "core temperature on the solid Hugoniot at the solid pressure"),
     "p_s": ("Pa", "solid pressure"),
     "p_g": ("Pa", "gas pressure"),
@@ -49,6 +49,8 @@ FIELD_META = {
 assert tuple(FIELD_META) == OUTPUT_FIELDS == S.FIELD_NAMES
 # the tracer of injected material is always saved: every statistic needs it (bed material only)
 ALWAYS_SAVED = ("inflow_fraction",)
+#: the bed rule (solver/state.py BED_FRACTION, physics.md 6.4) as every file's metadata states it
+BED_RULE = f"inflow_fraction < {S.BED_FRACTION:g}"
 # exact quantities (per-step accumulators, per-realization diagnostics) are stored as float64 whatever
 # output.dtype says; output.dtype applies to the sampled frames only
 EXACT_VARS = ("time_above", "longest_above", "T_ps_max", "T_ps_time_integral", "rate_time_integral", "bed_time",
@@ -161,7 +163,7 @@ def run_variables(cfg, out):
         units, long = FIELD_META[name]
         data[name] = (("realization", "x", "t"), np.transpose(out["frames"][q], (2, 1, 0)),
                       {"units": units, "long_name": long, "comment": FRAME_COMMENT[name == "rate"]})
-    bed = "; bed material only (inflow_fraction < 0.5 at the end of the step)"
+    bed = f"; bed material only ({BED_RULE} at the end of the step)"
     step_rule = "sum over every time step of dt times the step's end value" + bed
     data["time_above"] = (("realization", "x", "T_ig"), np.transpose(out["time_above"], (2, 1, 0)),
                           {"units": "s", "long_name": "total time with T_ps > T_ig (exact per step)" + bed,
@@ -180,7 +182,7 @@ def run_variables(cfg, out):
                                               "number of Arrhenius events per reacting unit) without depletion; "
                                               + step_rule, "cell_methods": "time: sum"})
     data["bed_time"] = (("realization", "x"), out["bed_time"].T,
-                        {"units": "s", "long_name": "time the cell held bed material (inflow_fraction < 0.5)",
+                        {"units": "s", "long_name": f"time the cell held bed material ({BED_RULE})",
                          "comment": "sum of dt over the steps that end with bed material in the cell",
                          "cell_methods": "time: sum"})
     data.update(diagnostic_variables(cfg, out, ("realization",)))

@@ -26,14 +26,16 @@ __all__ = ["NumericalFailure", "run_batch", "deterministic_dataset", "sample_fie
            "chunk_variables", "chunk_dataset"]
 
 
-def run_batch(cfg, alpha_s, threads=1, labels=None):
+def run_batch(cfg, alpha_s, threads=1, labels=None, fields=None):
     """Integrate the realizations of ``alpha_s`` (nx, R) (None: the mean bed) to t_end; the solver's raw
-    result dict plus ``wall_time``.  ``labels`` name the lanes for the tests' fault injection (:mod:`pipeline.run.checkpoints`)."""
+    result dict plus ``wall_time``.  ``labels`` name the lanes for the tests' fault injection
+    (:mod:`pipeline.run.checkpoints`); ``fields``: the names of the saved fields, in the order of the
+    result's ``frames`` (default: :func:`pipeline.run.netcdf.saved_fields`)."""
     with phase("initial state"):
         prm = solver_params(cfg)
         U = initial_state(cfg, prm, alpha_s)
         reach("initial_state", U=U, labels=labels, cells=cfg.grid.cells)
-        field_ids = [FIELD_CODE[f] for f in saved_fields(cfg)]
+        field_ids = [FIELD_CODE[f] for f in (saved_fields(cfg) if fields is None else fields)]
     with phase("solve (integrate: steps, frames, accumulators)"):
         t0 = _time.perf_counter()
         out = integrate(U, output_times(cfg), prm, field_ids, np.asarray(cfg.analysis.T_ig, float),

@@ -63,7 +63,7 @@ import numpy as np
 import xarray as xr
 
 from ..config import ANALYTIC_QUANTITIES, SOLVER_QUANTITIES, config_from_dict
-from ..errors import NumericalFailure
+from ..errors import check_failed_fraction
 from ..run.fields import MAX_ATTEMPTS, field_normals, porosity_from_normals
 from ..run.netcdf import global_attrs
 
@@ -485,11 +485,7 @@ def sensitivity_product(cfg, files) -> xr.Dataset:
     names = list(quantities(cfg))
     n_runs = Y.shape[0]
     n_failed = int((status != 0).sum())
-    if n_failed / n_runs > cfg.monte_carlo.max_failed_fraction:
-        codes, counts = np.unique(status[status != 0], return_counts=True)
-        raise NumericalFailure(f"{n_failed} of {n_runs} sensitivity runs failed ({n_failed / n_runs:.1%} > "
-                               f"monte_carlo.max_failed_fraction = {cfg.monte_carlo.max_failed_fraction}); status "
-                               f"codes {dict(zip(codes.tolist(), counts.tolist()))}")
+    check_failed_fraction(status, cfg.monte_carlo.max_failed_fraction, "sensitivity runs failed")
     G, Q = len(dz.groups), len(names)
     dims = ("input", "quantity")
     conf = f"{s.confidence:.0%}"

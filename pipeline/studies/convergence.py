@@ -12,6 +12,10 @@ configured rate, and each run is reduced to the quantities whose convergence is 
   and ``front_speed_first``/``front_speed_last`` over its two quarters (a steady front has equal ones);
 - ``front_width``: distance between the 10 % and the 90 % crossings of alpha_s at t_end, between
   alpha_s0 and the compacted value ``alpha_s1`` (the same median as E_hs);
+
+every crossing is the front of pipeline.products.front (:func:`~pipeline.products.front.front_position`: the
+first fall below the level from the piston side, searched from the bed region, interpolated), and the
+mid level that of :func:`~pipeline.products.front.front_levels` (halfway to the compacted maximum);
 - ``P1``: the mixture stress behind the front (same median).
 
 The observed order from three successive grids (ratio 2) is p = log2((f1 - f2)/(f2 - f3)), the Richardson
@@ -23,6 +27,8 @@ the per-realization quantities can be compared pathwise: for g the bed peak T_ps
 T_ps_max accumulator over the bed) and the front-following peak, E|g_l - g_(l-1)| and Var(g_l - g_(l-1))
 per pair of successive grids, their observed decay rates log2 of the ratio of successive pairs'
 values, and P[g > T_ig] on each grid (:func:`pathwise_changes`, :func:`paired_probability_change`).
+The front-following window is the study's ``analysis.probe.front_window``, as in the products; the
+``convergence.front_window`` key is no longer read.
 """
 from __future__ import annotations
 
@@ -31,15 +37,9 @@ import math
 import numpy as np
 
 
-def crossing(x, profile, level):
-    """Right-most position where ``profile`` crosses ``level``, linearly interpolated between cells."""
-    above = (profile - level) > 0
-    idx = np.where(above[:-1] != above[1:])[0]
-    if idx.size == 0:
-        return math.nan
-    i = idx.max()
-    f = (level - profile[i]) / (profile[i + 1] - profile[i])
-    return float(x[i] + f * (x[i + 1] - x[i]))
+def _bed_start(x, x_b):
+    """Index of the first cell of the bed region x > x_b (m): where the front search starts."""
+    return int(np.searchsorted(x, x_b, side="right"))
 
 
 def _speed(t, pos):
@@ -52,24 +52,28 @@ def _speed(t, pos):
 def run_metrics(ds, alpha_s0, v_p, margin=1.0e-3, t_min=4.0e-6):
     """The metrics of the module docstring from one deterministic dataset with fields alpha_s, p, T_ps,
     T_c and E_hs (dims x, t)."""
+    from ..products.front import front_levels, front_position
+
     x = ds.x.values
     t = ds.t.values
     a = ds.alpha_s.transpose("x", "t").values
     t_end = t[-1]
     x_b = v_p * t_end + margin
     bed = x > x_b
+    start = _bed_start(x, x_b)
     a_end = a[:, -1]
-    a_max = float(np.nanmax(a_end[bed]))
-    x_mid = crossing(x, a_end, alpha_s0 + 0.5 * (a_max - alpha_s0))
+    a_max, mid_level = front_levels(a_end, alpha_s0, start)
+    x_mid = front_position(a_end, x, mid_level, start)
     behind = bed & (x < x_b + 0.5 * (x_mid - x_b))
     if not behind.any():
         behind = bed & (x < x_mid)
     alpha_s1 = float(np.median(a_end[behind]))
     lev = lambda f: alpha_s0 + f * (alpha_s1 - alpha_s0)  # noqa: E731
-    x10 = crossing(x, a_end, lev(0.1))
-    x90 = crossing(x, a_end, lev(0.9))
+    x10 = front_position(a_end, x, lev(0.1), start)
+    x90 = front_position(a_end, x, lev(0.9), start)
     sel = t >= 0.5 * t_end
-    pos = np.array([crossing(x, a[:, k], lev(0.5)) for k in range(t.size)])
+    pos = np.array([front_position(a[:, k], x, lev(0.5), _bed_start(x, v_p * t[k] + margin))
+                    for k in range(t.size)])
     half = t >= 0.75 * t_end
     speed = _speed(t[sel], pos[sel])
     speed_first = _speed(t[sel & ~half], pos[sel & ~half])
@@ -256,25 +260,27 @@ def mc_config(cfg, cells, flow, sigma, realizations):
     return config_from_dict(d)
 
 
-def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
+def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
     """P[T_ps > T_ig] of one ensemble at ``cells`` cells, and each realization's bed and front peaks.
 
     Beds: a physical bed (``porosity.field.grain_size``) is averaged over this grid's cells, the same bed on
     every grid (pipeline/run/fields.py); a per-cell field is sampled on the study's own grid (``cfg.grid.cells``)
     and injected piecewise-constant into the finer grids (physics.md 6.2). Either way every grid sees the
-    same beds. Front-following probe: each realization's peak T_ps within ``window`` (whole cells,
-    :func:`pipeline.products.front.window_half_cells`) of its own front at t_h, the first cell from the piston side of
-    the bed material whose alpha_s falls below the midpoint between alpha_s0 and the realization's compacted
-    value (:func:`pipeline.products.front.front_cell`: grains ahead of the front above that level do not move it),
-    with a Wilson 95 % interval. Bed peak: the maximum over the bed of the exact T_ps_max accumulator (bed material, every
-    step). Pooled: the space-time fraction of time above T_ig (time-weighted, every step, the bed within
-    ``window`` of the piston face left out), mean over realizations with a bootstrap 95 % interval.
-    ``front_peak`` and ``bed_peak`` (realizations,) are NaN for a failed realization (and front_peak where
-    no front is found).
+    same beds. Front-following probe (:func:`pipeline.products.front.front_peak`): each realization's peak
+    T_ps of bed material within ``analysis.probe.front_window`` (whole cells) of its own front at t_h, the
+    first cell from the first bed cell whose alpha_s falls below the midpoint between alpha_s0 and the
+    realization's compacted value (:func:`pipeline.products.front.front_levels` of its own profile: grains
+    ahead of the front above that level do not move it), with a Wilson 95 % interval. Bed peak: the maximum
+    over the bed of the exact T_ps_max accumulator (bed material, every step). Pooled: the products' pooled
+    exceedance (:func:`pipeline.products.blocks.pooled_exceedance`, physics.md 6.4), mean over realizations
+    with a bootstrap 95 % interval. Failed realizations are left out of every estimate and counted
+    (physics.md 6.7). ``front_peak`` and ``bed_peak`` (realizations,) are NaN for a failed realization (and
+    front_peak where no front is found).
     """
     from ..products import stats
-    from ..products.front import first_bed_cell, front_cell, window_around, window_half_cells
-    from ..run.parameters import output_times
+    from ..products.blocks import pooled_exceedance
+    from ..products.front import first_bed_cell, front_levels, front_peak, window_half_cells
+    from ..run.parameters import output_times, probe_frame
     from ..run.simulate import run_batch, sample_fields
 
     c = mc_config(cfg, cells, flow, sigma, realizations)
@@ -287,35 +293,31 @@ def mc_row(cfg, cells, flow, sigma, realizations, window, threads=1):
         alpha0 = np.repeat(sample_fields(base, 0, range(realizations))[0], cells // cfg.grid.cells, axis=0)
     out = run_batch(c, alpha0, threads)
     ok = out["status"] == 0
-    x = (np.arange(cells) + 0.5) * c.dx
     t = output_times(c)
-    k_h = int(np.searchsorted(t, c.analysis.probe.t, side="right") - 1)
+    k_h = probe_frame(c, t)
     a_h, T_h, f_h = (out["frames"][q, k_h].T for q in range(3))  # (realization, x): alpha_s, T_ps, inflow_fraction
     a0 = c.porosity.mean
-    half = window_half_cells(window, c.dx)
-    front_peak = np.full(realizations, np.nan)
+    half = window_half_cells(c.analysis.probe.front_window, c.dx)
+    front_peak_ = np.full(realizations, np.nan)
     for r in np.flatnonzero(ok):
         start = first_bed_cell(f_h[r])
         if start >= cells:
             continue
-        a_max = float(np.max(a_h[r, start:]))
-        cf = front_cell(a_h[r], a0 + 0.5 * (a_max - a0), start)
-        if cf >= 0:
-            front_peak[r] = T_h[r, window_around(cf, half, cells)].max()
+        level = front_levels(a_h[r], a0, start)[1]
+        front_peak_[r] = front_peak(a_h[r], T_h[r], f_h[r], level, half)[1]
     bed_peak = np.where(ok, out["T_ps_max"].max(axis=0), np.nan)  # the accumulator counts bed material only
     T_ig = np.asarray(c.analysis.T_ig, float)
-    peaks = front_peak[np.isfinite(front_peak)]
+    peaks = front_peak_[np.isfinite(front_peak_)]
     n = peaks.size
     k = np.array([(peaks > thr).sum() for thr in T_ig])
     lo, hi = stats.wilson_interval(k, np.full_like(k, n))
-    keep = x > window
-    ta = np.transpose(out["time_above"], (2, 1, 0))[ok][:, keep, :]  # (realization, x, T_ig)
-    frac = ta.mean(axis=1) / c.time.t_end
+    ta = np.transpose(out["time_above"], (2, 1, 0))[ok]  # (realization, x, T_ig), s
+    frac = pooled_exceedance(ta, out["bed_time"].T[ok])  # (realization, T_ig)
     pooled = frac.mean(axis=0)
     plo, phi = np.array([stats.bootstrap_mean_interval(frac[:, q]) for q in range(T_ig.size)]).T
     return dict(P_front=k / max(n, 1), P_front_lo=lo, P_front_hi=hi, P_pooled=pooled, P_pooled_lo=plo,
                 P_pooled_hi=phi, n_ok=int(ok.sum()), n_failed=int((~ok).sum()), T_ig=T_ig,
-                wall_time=float(out["wall_time"]), front_peak=front_peak, bed_peak=bed_peak)
+                wall_time=float(out["wall_time"]), front_peak=front_peak_, bed_peak=bed_peak)
 
 
 def pathwise_changes(g):
@@ -388,10 +390,10 @@ def paired_probability_change(g, T_ig):
 
 
 def _mc_task(args):
-    cfg_yaml, n, flow, sigma, realizations, window = args
+    cfg_yaml, n, flow, sigma, realizations = args
     from ..config import config_from_dict, yaml_load
 
-    return mc_row(config_from_dict(yaml_load(cfg_yaml)), n, flow, sigma, realizations, window)
+    return mc_row(config_from_dict(yaml_load(cfg_yaml)), n, flow, sigma, realizations)
 
 
 def _map(func, args, jobs):
@@ -493,7 +495,7 @@ def _monte_carlo_part(cfg, study, text, jobs, say):
     g = {q: np.full(mshape[:3] + (R,), np.nan) for q in QUANTITIES}
     mtasks = [(i, j, s, n, flow, sg) for i, n in enumerate(mc_cells) for j, flow in enumerate(flows)
               for s, sg in enumerate(sig)]
-    margs = [(text, n, flow, sg, R, float(study["front_window"])) for (_, _, _, n, flow, sg) in mtasks]
+    margs = [(text, n, flow, sg, R) for (_, _, _, n, flow, sg) in mtasks]
     for (i, j, s, n, flow, sg), m in zip(mtasks, _map(_mc_task, margs, jobs)):
         say(("mc", n, flow, sg), {k: m[k] for k in ("P_front", "P_pooled", "n_failed", "wall_time")})
         for k in mc:
@@ -503,9 +505,10 @@ def _monte_carlo_part(cfg, study, text, jobs, say):
         for q in QUANTITIES:
             g[q][i, j, s] = m[q]
     mdims = ("mc_cells", "flow", "sigma", "T_ig")
-    mlong = dict(P_front="P[T_ps > T_ig] at the front-following probe (peak within front_window of each "
-                         "realization's own front at t_h)",
-                 P_pooled="pooled space-time fraction of time with T_ps > T_ig (time-weighted, every step)")
+    mlong = dict(P_front="P[T_ps > T_ig] at the front-following probe (peak within analysis.probe.front_window "
+                         "of each realization's own front at t_h)",
+                 P_pooled="pooled space-time fraction of bed material with T_ps > T_ig (time-weighted, every step; "
+                          "per realization sum_x time_above / sum_x bed_time)")
     data = {}
     for k, v in mc.items():
         base = k.split("_lo")[0].split("_hi")[0]
@@ -515,7 +518,8 @@ def _monte_carlo_part(cfg, study, text, jobs, say):
     data["mc_wall_time"] = (mdims[:3], mc_wall, {"units": "s", "long_name": "wall time of the ensemble"})
     # pathwise: the same realizations on every grid
     qlong = {"bed_peak": "bed peak T_ps: max over the bed (bed material) and every step of T_ps",
-             "front_peak": "front-following peak T_ps: max within front_window of the realization's own front at t_h"}
+             "front_peak": "front-following peak T_ps: max within analysis.probe.front_window of the realization's own "
+                           "front at t_h"}
     rdims = ("mc_cells", "flow", "sigma", "realization")
     for q in QUANTITIES:
         data[f"mc_{q}"] = (rdims, g[q], {"units": "K", "long_name": f"{qlong[q]} (NaN: failed or no front)"})
@@ -617,7 +621,7 @@ def run_study(cfg, study, jobs=1, log=None):
     if cfl_small is not None:
         ds.attrs["cfl_check"] = float(cfl_small)
     ds.attrs["mc_realizations"] = int(study["mc_realizations"])
-    ds.attrs["front_window_m"] = float(study["front_window"])
+    ds.attrs["front_window_m"] = float(cfg.analysis.probe.front_window)
     ds.attrs["deterministic_bed"] = ("uniform alpha_s = porosity.mean (porosity: null)" if study["deterministic"]
                                      else "none (deterministic part not run)")
     ds.attrs["mc_beds"] = ("the same beds on every grid: cell averages of physical beds (porosity.field.grain_size)"

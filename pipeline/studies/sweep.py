@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from ..config import ConfigError, config_from_dict, yaml_load
-from ..errors import EXIT_INPUT
+from ..errors import EXIT_INPUT, BadInput
 
 #: Units of the leaf keys a sweep may vary (SI, CF/UDUNITS spelling); keys not listed are "1".
 KEY_UNITS = {
@@ -55,9 +55,9 @@ def _coord(name, key, values, dim):
                                                  "key_path": key})
 
 
-def summarize_sweep(cfg, files, output) -> int:
-    """Stack the points' summaries (any order) into the sweep summary; return the exit code."""
-    from ..products.reduce import _write
+def summarize_sweep(cfg, files) -> xr.Dataset:
+    """The sweep summary: the points' summaries ``files`` (any order) stacked; BadInput unless they are one
+    readable summary per point of the sweep (the CLI writes the result)."""
     from ..run.netcdf import global_attrs
 
     sweep = cfg.sweep
@@ -72,17 +72,13 @@ def summarize_sweep(cfg, files, output) -> int:
                 values = tuple(_lookup(point_cfg.to_dict(), k) for k in sweep.keys)
                 ds = ds.load()
         except (OSError, ValueError, KeyError, ConfigError) as e:
-            print(f"error: {f}: cannot read a point summary: {str(e).splitlines()[0]}", file=sys.stderr)
-            return EXIT_INPUT
+            raise BadInput(f"{f}: cannot read a point summary: {str(e).splitlines()[0]}") from None
         if values not in points:
-            print(f"error: {f}: its config is not a point of this sweep ({dict(zip(sweep.keys, values))})",
-                  file=sys.stderr)
-            return EXIT_INPUT
+            raise BadInput(f"{f}: its config is not a point of this sweep ({dict(zip(sweep.keys, values))})")
         found[points.index(values)] = ds
     missing = [n for n in range(len(points)) if n not in found]
     if missing:
-        print(f"error: summarize needs one summary per sweep point, missing points {missing}", file=sys.stderr)
-        return EXIT_INPUT
+        raise BadInput(f"summarize needs one summary per sweep point, missing points {missing}")
     names = dim_names(sweep.keys)
     parts = [found[n].drop_vars([v for v in ("sigma_index",) if v in found[n]]) for n in range(len(points))]
     kw = dict(coords="minimal", compat="override", join="override", combine_attrs="override")
@@ -106,10 +102,7 @@ def summarize_sweep(cfg, files, output) -> int:
     for key in ("pooled_statistics", "kde_bandwidth_rule", "probe_rule", "energy_budget_note"):
         if key in parts[0].attrs:
             s.attrs[key] = parts[0].attrs[key]
-    if not _write(s, output):
-        return EXIT_INPUT
-    print(f"[hotspots] sweep summary over {len(points)} points x {s.sizes['sigma']} sigma -> {output}", file=sys.stderr)
-    return 0
+    return s
 
 
 def _series(s, var, names, mode):
