@@ -28,10 +28,16 @@ def check_failed_fraction(status, max_failed_fraction, what):
     index 0"), the fraction and the status codes.  Returns the mask of the runs that did not fail."""
     status = np.asarray(status)
     failed = status != 0
-    n, n_failed = status.size, int(failed.sum())
+    codes, counts = np.unique(status[failed], return_counts=True)
+    check_failed_count(int(failed.sum()), status.size, max_failed_fraction, what,
+                       f"; status codes {dict(zip(codes.tolist(), counts.tolist()))}")
+    return ~failed
+
+
+def check_failed_count(n_failed, n, max_failed_fraction, what, detail=""):
+    """:func:`check_failed_fraction` from the counts: ``n_failed`` of ``n`` runs failed (``detail`` is
+    appended to the message)."""
     frac = n_failed / n if n else 0.0
     if frac > max_failed_fraction:
-        codes, counts = np.unique(status[failed], return_counts=True)
         raise NumericalFailure(f"{n_failed} of {n} {what} ({frac:.1%} > monte_carlo.max_failed_fraction = "
-                               f"{max_failed_fraction}); status codes {dict(zip(codes.tolist(), counts.tolist()))}")
-    return ~failed
+                               f"{max_failed_fraction}){detail}")

@@ -42,11 +42,11 @@ def netcdf_files(tmp_path_factory):
         chunk = tmp / f"chunk_s{s}.nc"
         write_variables(chunk, *chunk_variables(cfg, s, 0), cfg.output.dtype)
         prod = tmp / f"sigma_{s}.nc"
-        assert reduce_sigma(cfg, s, [chunk], prod) == 0
+        write_netcdf(reduce_sigma(cfg, s, [chunk]), prod, "float64")
         products.append(prod)
     files = [chunk, prod]  # the last sigma's: the schema of every sigma
     summary = tmp / "summary.nc"
-    assert summarize(cfg, products, summary) == 0
+    write_netcdf(summarize(cfg, products), summary, "float64")
     det = tmp / "deterministic.nc"
     write_netcdf(deterministic_dataset(load_config(QUICK, SETS + ["porosity=null"])), det)
     physical = tmp / "chunk_physical.nc"

@@ -117,7 +117,7 @@ def small_chunks(tmp_path_factory):
 def _reduce(d, files, sets, name):
     cfg = load_config(QUICK, SMALL + sets)
     out = d / name
-    assert reduce_sigma(cfg, 0, files, out) == 0
+    write_netcdf(reduce_sigma(cfg, 0, files), out, "float64")
     return xr.load_dataset(out)
 
 

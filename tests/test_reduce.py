@@ -88,7 +88,7 @@ def files(tmp_path):
             write_netcdf(ds.isel(realization=sl), f, "float64")
             chunk.append(f)
         prod = tmp_path / f"prod_{s}.nc"
-        assert reduce_sigma(cfg, s, chunk, prod) == 0
+        write_netcdf(reduce_sigma(cfg, s, chunk), prod, "float64")
         out.append(prod)
     return cfg, out, tmp_path
 
@@ -149,7 +149,7 @@ def test_no_statistic_sees_the_injected_material(tmp_path):
         f = tmp_path / f"c_{T_inj:g}.nc"
         write_netcdf(ds, f, "float64")
         prod = tmp_path / f"p_{T_inj:g}.nc"
-        assert reduce_sigma(_cfg(**{"monte_carlo.chunk_size": R}), 0, [f], prod) == 0
+        write_netcdf(reduce_sigma(_cfg(**{"monte_carlo.chunk_size": R}), 0, [f]), prod, "float64")
         prods.append(xr.open_dataset(prod))
     a, b = prods
     for v in a.data_vars:
@@ -180,7 +180,7 @@ def test_pooled_and_residence_statistics(files):
 def test_summary_stacks_sigma(files):
     cfg, prods, tmp = files
     out = tmp / "summary.nc"
-    assert summarize(cfg, prods[::-1], out) == 0
+    write_netcdf(summarize(cfg, prods[::-1]), out, "float64")
     with xr.open_dataset(out) as s:
         np.testing.assert_allclose(s.sigma.values, [0.03, 0.05])
         assert s.probe_exceedance.dims == ("sigma", "T_ig")
@@ -192,9 +192,19 @@ def test_summary_stacks_sigma(files):
 
 
 def test_reduce_rejects_incomplete_sets(files, capsys):
+    """The library raises BadInput; the CLI reports it in one line with exit code 2 and writes nothing."""
+    from pipeline.cli import main
+    from pipeline.errors import BadInput
+
     cfg, _, tmp = files
-    assert reduce_sigma(cfg, 0, [tmp / "s0_c0.nc"], tmp / "bad.nc") == 2  # realizations 25..39 missing
-    assert "expected 0..39" in capsys.readouterr().err and not (tmp / "bad.nc").exists()
+    with pytest.raises(BadInput, match="expected 0..39"):  # realizations 25..39 missing
+        reduce_sigma(cfg, 0, [tmp / "s0_c0.nc"])
+    cfg_path = tmp / "cfg.yaml"
+    cfg_path.write_text(cfg.to_yaml())
+    assert main(["reduce", str(cfg_path), "--sigma-index", "0", "-o", str(tmp / "bad.nc"), str(tmp / "s0_c0.nc")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: chunk files hold") and "expected 0..39" in err[-1]
+    assert not (tmp / "bad.nc").exists()
 
 
 # ------------------------------------------------------------------------------------------------
@@ -246,7 +256,7 @@ def test_streamed_products_do_not_depend_on_blocks_or_files(tmp_path, monkeypatc
     for name, files, block in (("one", one, R), ("three", three[::-1], 3), ("three_big", [three[1], three[0], three[2]], R)):
         monkeypatch.setattr(ensemble, "BLOCK_REALIZATIONS", block)
         out = tmp_path / f"p_{name}.nc"
-        assert reduce_sigma(cfg, 0, files, out) == 0
+        write_netcdf(reduce_sigma(cfg, 0, files), out, "float64")
         prods[name] = xr.load_dataset(out)
     _same_products(prods["one"], prods["three"])
     _same_products(prods["one"], prods["three_big"])
@@ -321,7 +331,7 @@ def test_front_window_is_a_length_of_bed(tmp_path, front_window, half, hot_seen)
     f = tmp_path / "c.nc"
     write_netcdf(ds, f, "float64")
     prod = tmp_path / "p.nc"
-    assert reduce_sigma(cfg, 0, [f], prod) == 0
+    write_netcdf(reduce_sigma(cfg, 0, [f]), prod, "float64")
     with xr.open_dataset(prod) as p:
         expected = [1.0, 1.0] if hot_seen else [9 / 40, 4 / 40]
         np.testing.assert_allclose(p.front_exceedance.values, expected)

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 from pipeline.cli import main
 from pipeline.config import load_config
+from pipeline.errors import NumericalFailure
 from pipeline.products.reduce import reduce_sigma
 from faults import INJECT_ENV, KILL_ENV
 from pipeline.run.netcdf import write_netcdf
@@ -121,16 +122,52 @@ def test_failed_realization_is_recorded_excluded_and_counted(tmp_path, monkeypat
     assert int(ds.fail_cell.values[4]) == 20 and np.isnan(ds.T_ps.values[4]).all()
     assert np.isfinite(ds.T_ps.values[[0, 1, 2, 3, 5]]).all()
     ds.close()
-    prod = tmp_path / "prod.nc"
-    assert reduce_sigma(cfg, 0, files, prod) == 0
-    with xr.open_dataset(prod) as p:
-        assert int(p.n_failed) == 1 and int(p.n_realizations) == 6
-        assert list(p.failed_realizations.values) == [4] and int(p.probe_n) == 5
-    # above the allowed fraction the reduction fails loudly and writes nothing
+    p = reduce_sigma(cfg, 0, files)
+    assert int(p.n_failed) == 1 and int(p.n_realizations) == 6
+    assert list(p.failed_realizations.values) == [4] and int(p.probe_n) == 5
+    # above the allowed fraction the reduction raises; the CLI says so in one line, exit 3, and writes nothing
     strict = load_config(QUICK, SMALL + ["porosity.sigma=[0.03]", "monte_carlo.max_failed_fraction=0.1"])
+    with pytest.raises(NumericalFailure, match="1 of 6 realizations failed at sigma index 0"):
+        reduce_sigma(strict, 0, files)
     prod2 = tmp_path / "prod2.nc"
-    assert reduce_sigma(strict, 0, files, prod2) == 3
-    assert "numerical failure" in capsys.readouterr().err and not prod2.exists()
+    sets = sum((["-s", s] for s in SMALL + ["porosity.sigma=[0.03]", "monte_carlo.max_failed_fraction=0.1"]), [])
+    code, _, err = _cli(["reduce", QUICK, *sets, "--sigma-index", "0", "-o", prod2, *files], capsys)
+    assert code == 3 and err.strip().splitlines()[-1].startswith("numerical failure: 1 of 6 realizations failed")
+    assert not prod2.exists()
+
+
+def test_failure_rule_of_every_estimator(tmp_path, monkeypatch):
+    """physics.md 6.7: every estimator leaves a failed run out, counts it, and refuses above
+    monte_carlo.max_failed_fraction.  An injected failure in the rare-event reference (rare-mc) is left out
+    of its fraction (it was a non-event, which biases low); subset simulation's P is conditioned on success
+    (divided by the level-0 fraction that did not fail); the multilevel levels and the sensitivity product
+    refuse above the cap through the same helper."""
+    from pipeline.errors import NumericalFailure, check_failed_count, check_failed_fraction
+    from pipeline.rare import study as rare_study
+    from pipeline.rare import subset
+
+    # the helper: the mask of the runs that did not fail, and the refusal above the cap
+    np.testing.assert_array_equal(check_failed_fraction([0, 2, 0, 0], 0.25, "runs failed"), [1, 0, 1, 1])
+    with pytest.raises(NumericalFailure, match=r"1 of 4 runs failed \(25.0% > .* = 0.2\); status codes \{2: 1\}"):
+        check_failed_fraction([0, 2, 0, 0], 0.2, "runs failed")
+    # plain-MC reference of the rare-event study, with realization 1 of sigma index 0 made to fail
+    monkeypatch.setenv(INJECT_ENV, "0:1")
+    cfg = load_config(QUICK, SMALL + ["porosity.sigma=[0.03]"])
+    ds = rare_study.plain_mc_dataset(cfg, 0, 0, 4)
+    assert list(ds.status.values) == [0, 1, 0, 0] and ds.g_T_ps_max.values[1] == -np.inf
+    path = tmp_path / "plain.nc"
+    write_netcdf(ds, path)
+    g = ds.g_T_ps_max.values[[0, 2, 3]]
+    T = [float(np.median(g))]
+    k, n, P, _, _ = rare_study.mc_exceedance([path], "T_ps_max", T)[0.03]
+    assert n[0] == 3 and k[0] == int((g > T[0]).sum()) and P[0] == k[0] / 3  # not k / 4
+    # subset simulation: level 0 of 10 samples, 2 failed (g = -inf), 3 above t: P[E | success] = 3/8
+    g0 = np.array([-np.inf, -np.inf, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]).reshape(10, 1)
+    lev = subset.Level(-np.inf, g0, None, n_runs=10)
+    c = rare_study.estimate_curve(cfg, [lev], [5.5], 0, 2)
+    assert c["P"][0] == pytest.approx(3 / 8, rel=1e-12)
+    with pytest.raises(NumericalFailure, match="2 of 10 subset"):
+        check_failed_count(2, 10, 0.1, "subset-simulation runs failed at sigma index 0, level 0")
 
 
 def test_killed_chunk_job_leaves_no_file_and_rerun_is_bit_identical(tmp_path):

@@ -9,6 +9,7 @@ import pytest
 import xarray as xr
 
 from pipeline.config import ConfigError, config_from_dict, load_config
+from pipeline.run.netcdf import write_netcdf
 from pipeline.workflow import SWEEP_FIGURES, Plan
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -140,7 +141,7 @@ def test_zip_sweep_summary_has_a_point_dimension(sweep_study, tmp_path):
     base = load_config(sweep_study / "point_000" / "config.yaml")
     cfg = config_from_dict({**base.to_dict(), "sweep": {"mode": "zip", "boundary.left.velocity": [70, 50]}})
     files = [sweep_study / f"point_{n:03d}" / "products" / "summary.nc" for n in range(2)]
-    assert summarize_sweep(cfg, files, tmp_path / "zip.nc") == 0
+    write_netcdf(summarize_sweep(cfg, files), tmp_path / "zip.nc", "float64")
     with xr.open_dataset(tmp_path / "zip.nc") as s:
         assert s.probe_exceedance.dims == ("point", "sigma", "T_ig")
         assert s["boundary_left_velocity"].dims == ("point",)

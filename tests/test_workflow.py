@@ -107,7 +107,7 @@ def test_chunk_size_does_not_change_any_realization_or_product(tmp_path):
             files.append(tmp_path / f"size{size}_chunk{c}.nc")
             write_netcdf(chunk_dataset(cfg, 1, c), files[-1])
         products.append(tmp_path / f"product_{size}.nc")
-        assert reduce_sigma(cfg, 1, files, products[-1]) == 0
+        write_netcdf(reduce_sigma(cfg, 1, files), products[-1], "float64")
         if size == 25:
             big = xr.load_dataset(files[0])
     small = xr.concat([xr.load_dataset(tmp_path / f"size7_chunk{c}.nc") for c in range(4)], dim="realization")

@@ -22,7 +22,8 @@ telescoping sum needs (a per-cell field, whose law changes with the grid, is ref
   :mod:`pipeline.mlmc.estimators` (width delta_l = mlmc.smoothing.width 2^(-rate l)).
 
 A sample whose run failed on either grid, or whose quantities are not finite (no front found), is counted
-and left out of the statistics of its level.
+and left out of the statistics of its level; above monte_carlo.max_failed_fraction of samples with a failed
+run in a level the product refuses (physics.md 6.7).
 
 **Cost.** Every sample records its solver work, the sum over its runs of cells x time steps (the steps the
 solver took, per lane), and every level file the CPU time of its runs (``time.process_time``). The
@@ -48,6 +49,7 @@ import numpy as np
 import xarray as xr
 
 from . import estimators as mlmc
+from ..errors import check_failed_fraction
 from ..run.netcdf import global_attrs
 
 #: Tag of the multilevel samples' bed realization indices (sample_realization).
@@ -329,6 +331,9 @@ def level_statistics(cfg, levels: dict, sigma_index: int):
         ds = levels.get((sigma_index, level, 0))
         if ds is None:
             break
+        st_f, st_c = ds.status_fine.values, ds.status_coarse.values  # the failure rule (physics.md 6.7)
+        check_failed_fraction(np.where(st_f != 0, st_f, st_c), cfg.monte_carlo.max_failed_fraction,
+                              f"multilevel samples failed at sigma index {sigma_index}, level {level}")
         fine, coarse, work, n = level_columns(cfg, ds, level)
         if fine.shape[0] < 2:
             raise ValueError(f"sigma index {sigma_index}, level {level}: fewer than 2 valid samples")

@@ -19,7 +19,10 @@ Performance functions (one is chosen by ``rare_event.performance``; both are rec
   from the uniform mean bed (one deterministic run), since subset simulation has no unconditioned
   ensemble beyond level 0.
 
-A failed realization (status != 0) has g = -inf (never in the event) and is counted.
+A failed realization (status != 0) has g = -inf, so a chain never moves to it, and is counted; the
+product divides by the level-0 fraction of runs that did not fail, so P is conditioned on success like
+every estimator's (physics.md 6.7), and refuses above monte_carlo.max_failed_fraction of failed runs in
+any level.
 
 Workflow structure: a level's Markov chains start from the previous level's samples, so levels run one
 after the other: one job per (sigma, level) reads the previous level's file and writes its own
@@ -41,6 +44,7 @@ import numpy as np
 import xarray as xr
 
 from . import subset as rare
+from ..errors import check_failed_count
 from ..run.fields import field_normals, porosity_from_normals
 from ..run.netcdf import BED_RULE, global_attrs
 from ..run.parameters import probe_frame
@@ -95,7 +99,7 @@ def _solve(cfg, alpha, threads, labels=None):
     return run_batch(cfg, alpha, threads, labels, SOLVE_FIELDS)
 
 
-def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: bool = False) -> dict:
+def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: bool = False, labels=None) -> dict:
     """Both performance functions of the fields ``alpha`` (nx, R): dict of (R,) arrays and ``status``, and the
     per-realization ``rate_integral`` (R,) and ``residence_time`` (T_ig, R) of pipeline.products.blocks (NaN where a
     realization failed).
@@ -103,6 +107,7 @@ def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: boo
     ``with_mean_bed``: the mean bed runs as one more lane of the first batch, and the front level is taken from
     it (the value :func:`front_level` gives, without a solver call of its own: lanes are independent, so its bits
     are those of a run alone).  Worth it where the batches are small, since a batch is padded to whole vectors.
+    ``labels`` (R,): the lanes' names for the tests' fault injection (:func:`pipeline.run.simulate.run_batch`).
     """
     from ..products.front import front_peak, window_half_cells
     from ..products.blocks import rate_integral, residence_time
@@ -118,9 +123,11 @@ def evaluate_fields(cfg, alpha: np.ndarray, threads: int = 1, with_mean_bed: boo
     for b0 in range(0, n, BATCH):
         sl = slice(b0, min(b0 + BATCH, n))
         fields = np.ascontiguousarray(alpha[:, sl])
+        lanes = None if labels is None else list(labels[sl])
         if extra and b0 == 0:
             fields = np.concatenate([mean_bed(cfg), fields], axis=1)
-        out = _solve(cfg, fields, threads)
+            lanes = None if lanes is None else ["mean bed"] + lanes
+        out = _solve(cfg, fields, threads, lanes)
         if extra and b0 == 0:
             level = _FRONT_LEVEL[cfg.to_yaml()] = mean_bed_front_level(cfg, out, 0)
             out = {k: (v[..., 1:] if isinstance(v, np.ndarray) else v) for k, v in out.items()}
@@ -316,14 +323,17 @@ def run_level(cfg, sigma_index: int, level: int, previous: xr.Dataset | None, th
 # Product
 # --------------------------------------------------------------------------------------------------
 
-def estimate_curve(cfg, levels: list[rare.Level], T_ig, n_outside0: int = 0) -> dict:
-    """P, CoV, 95 % interval and level index at each T_ig, with the truncation correction (correlated fields).
+def estimate_curve(cfg, levels: list[rare.Level], T_ig, n_outside0: int = 0, n_failed0: int = 0) -> dict:
+    """P, CoV, 95 % interval and level index at each T_ig, conditioned on the run's success and, for
+    correlated fields, on the field lying inside the bounds.
 
-    P[E] = P[E and inside] / q, q = fraction of level-0 samples inside the bounds (1 for white noise);
-    its relative variance (1 - q)/(N q) is added to the CoV^2.
+    Failed runs and fields outside have g = -inf, so the levels estimate P[E and inside and success];
+    P[E | inside, success] = that / q, q = the fraction of the level-0 samples inside the bounds whose run
+    did not fail (physics.md 6.5, 6.7; 1 for white noise without failures); its relative variance
+    (1 - q)/(N q) is added to the CoV^2.
     """
     n = levels[0].g.size
-    q = (n - n_outside0) / n
+    q = (n - n_outside0 - n_failed0) / n
     out = {k: np.full(len(T_ig), np.nan) for k in ("P", "CoV", "P_lo", "P_hi")}
     out["level"] = np.zeros(len(T_ig), dtype=np.int64)
     for i, t in enumerate(T_ig):
@@ -361,7 +371,11 @@ def rare_product(cfg, level_files) -> xr.Dataset:
     n_runs, n_failed, n_levels, wall, stopped = (np.zeros(S) for _ in range(5))
     for s, d in enumerate(parts):
         levels = levels_from_dataset(d)
-        c = estimate_curve(cfg, levels, T_ig, int(d.n_outside.values[0]))
+        for lv in range(d.sizes["level"]):  # the failure rule of every estimator, per level (physics.md 6.7)
+            check_failed_count(int(d.n_failed.values[lv]), int(d.n_runs.values[lv]),
+                               cfg.monte_carlo.max_failed_fraction,
+                               f"subset-simulation runs failed at sigma index {int(d.sigma_index)}, level {lv}")
+        c = estimate_curve(cfg, levels, T_ig, int(d.n_outside.values[0]), int(d.n_failed.values[0]))
         P[s], cov[s], lo[s], hi[s], lev_used[s] = c["P"], c["CoV"], c["P_lo"], c["P_hi"], c["level"]
         nl = d.sizes["level"]
         thr[s, :nl] = d.threshold.values
@@ -386,7 +400,9 @@ def rare_product(cfg, level_files) -> xr.Dataset:
         "level_acceptance": (("sigma", "level"), acc, {"units": "1", "long_name": "chain acceptance rate"}),
         "level_runs": (("sigma", "level"), runs_l, {"units": "1", "long_name": "solver runs per level"}),
         "n_runs": (("sigma",), n_runs.astype(np.int64), {"units": "1", "long_name": "solver runs in all"}),
-        "n_failed": (("sigma",), n_failed.astype(np.int64), {"units": "1", "long_name": "failed solver runs (g = -inf)"}),
+        "n_failed": (("sigma",), n_failed.astype(np.int64), {"units": "1", "long_name": "failed solver runs (g = -inf: "
+                                                                                       "rejected chain moves; P is "
+                                                                                       "conditioned on success)"}),
         "n_levels": (("sigma",), n_levels.astype(np.int64), {"units": "1", "long_name": "levels run"}),
         "stopped": (("sigma",), stopped.astype(np.int8), {"units": "1", "long_name": "1 if the stopping rule fired "
                                                                                      "before max_levels"}),
@@ -422,7 +438,7 @@ def plain_mc_dataset(cfg, sigma_index: int, start: int, count: int, threads: int
     real = np.arange(start, start + count)
     alpha, _ = sample_fields(cfg, sigma_index, real)
     t0 = _time.perf_counter()
-    res = evaluate_fields(cfg, alpha, threads)
+    res = evaluate_fields(cfg, alpha, threads, labels=[f"{sigma_index}:{r}" for r in real])
     wall = _time.perf_counter() - t0
     data = {f"g_{k}": (("realization",), res[k], {"units": "K", "long_name": G_META[k]}) for k in PERFORMANCES}
     data["status"] = (("realization",), res["status"], {"units": "1", "long_name": "realization status (0 ok)"})
@@ -436,18 +452,19 @@ def plain_mc_dataset(cfg, sigma_index: int, start: int, count: int, threads: int
 
 
 def mc_exceedance(files, performance, T_ig) -> dict:
-    """{sigma: (k, n, P, lo, hi)} from plain_mc files (g_<performance>) or Monte Carlo chunk files (T_ps_max)."""
+    """{sigma: (k, n, P, lo, hi)} from plain_mc files (g_<performance>) or Monte Carlo chunk files (T_ps_max),
+    over the realizations that did not fail (``n`` counts them)."""
     from ..products.stats import wilson_interval
 
     g_by_sigma: dict = {}
     for f in files:
         with xr.open_dataset(f) as ds:
             sig = round(float(ds.sigma), 12)
+            ok = ds.status.values == 0  # failed realizations are left out (physics.md 6.7)
             if f"g_{performance}" in ds:
-                g = ds[f"g_{performance}"].values
+                g = ds[f"g_{performance}"].values[ok]
             elif performance == "T_ps_max" and "T_ps_max" in ds:
-                ok = ds.status.values == 0
-                g = np.where(ok, ds.T_ps_max.values.max(axis=1), -np.inf)  # bed-only accumulator
+                g = ds.T_ps_max.values[ok].max(axis=1)  # bed-only accumulator
             else:
                 continue
             g_by_sigma.setdefault(sig, []).append(g)
