@@ -106,9 +106,7 @@ FRAME_CASES = [
     pytest.param(["time.output_interval=0.5e-6", "output.fields=[T_ps]"], id="every 0.5 us, T_ps only"),
     pytest.param(["time.output_interval=2.5e-6"], id="every 2.5 us"),
     # output_times ends with t_end itself, after a shorter last interval: 0, 3, 6, 9, 10 us
-    pytest.param(["time.output_interval=3e-6"], id="every 3 us (t_end not a multiple)", marks=pytest.mark.xfail(
-        strict=True, reason="pipeline/perf/cost.py counts floor(t_end / output_interval) + 1 frames; the run "
-                            "records len(output_times) = ceil(t_end / output_interval) + 1 of them")),
+    pytest.param(["time.output_interval=3e-6"], id="every 3 us (t_end not a multiple)"),
 ]
 
 
