@@ -485,7 +485,6 @@ KEYS: tuple[Key, ...] = (
         expected="a list of integers >= 16, each twice the previous"),
     Key("convergence.mc_sigma", "floats", "1", [0.01, 0.03], lo=0.0, promote=False, per_item=False),
     Key("convergence.mc_realizations", _I, "1", 200, lo=1),
-    Key("convergence.front_window", _F, "m", 1.6e-4, lo=0.0),
     Key("convergence.mc_flows", "names", "1", ["kapila", "finite_rate"], choices=CONVERGENCE_FLOWS, per_item=False,
         expected="a non-empty list of distinct flows from " + ", ".join(CONVERGENCE_FLOWS)),
     Key("convergence.deterministic", "bool", "1", True),

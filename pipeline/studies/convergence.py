@@ -27,8 +27,7 @@ the per-realization quantities can be compared pathwise: for g the bed peak T_ps
 T_ps_max accumulator over the bed) and the front-following peak, E|g_l - g_(l-1)| and Var(g_l - g_(l-1))
 per pair of successive grids, their observed decay rates log2 of the ratio of successive pairs'
 values, and P[g > T_ig] on each grid (:func:`pathwise_changes`, :func:`paired_probability_change`).
-The front-following window is the study's ``analysis.probe.front_window``, as in the products; the
-``convergence.front_window`` key is no longer read.
+The front-following window is the study's ``analysis.probe.front_window``, as in the products.
 """
 from __future__ import annotations
 
