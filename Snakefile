@@ -15,7 +15,8 @@ import re
 import sys
 
 from pipeline.workflow import (DEFAULT_CONVERGENCE, DEFAULT_SENSITIVITY, DEFAULT_STUDY, FIGURES, SWEEP_FIGURES,
-                               convergence_stage, plan, sensitivity_plan, sensitivity_requested)
+                               convergence_resources, convergence_stage, plan, sensitivity_plan,
+                               sensitivity_requested)
 
 # `snakemake --cores 2 sensitivity` without a study file runs configs/sensitivity.yaml (pipeline/workflow.py)
 SENS_REQUESTED = sensitivity_requested(sys.argv)

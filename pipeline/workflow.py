@@ -124,6 +124,30 @@ def convergence_stage(study_file: str, path: str) -> str:
     return str(path)
 
 
+def convergence_resources(study_file: str, threads: int) -> tuple[int, int]:
+    """(mem_mb, runtime min) of the convergence study: its deterministic runs (every grid, F0 and F2 at every
+    rate factor) and Monte Carlo runs (every Monte Carlo grid, flow and sigma) at the cost model's grind time;
+    memory: ``threads`` of its largest Monte Carlo run at once (pipeline.perf.cost.estimate)."""
+    from .perf.cost import estimate, job_cpu_seconds, queue_minutes, solve_cpu_seconds
+    from .studies.convergence import FLOWS, deterministic_config, load_study, mc_config
+
+    cfg, study = load_study(study_file)
+    cpu = job_cpu_seconds(cfg, 0)
+    if study["deterministic"]:
+        for n in study["cells"]:
+            for flow in FLOWS:
+                for rf in (study["rate_factors"] if flow == "finite_rate" else [1.0]):
+                    cpu += solve_cpu_seconds(deterministic_config(cfg, n, flow, rf), 1)
+    peak = estimate(deterministic_config(cfg, max(study["cells"]), "finite_rate", 1.0)).chunk_peak_bytes
+    for n in study["mc_cells"]:
+        for flow in study["mc_flows"]:
+            for sg in study["mc_sigma"]:
+                c = mc_config(cfg, n, flow, sg, study["mc_realizations"])
+                cpu += solve_cpu_seconds(c, study["mc_realizations"])
+                peak = max(peak, estimate(c).chunk_peak_bytes)
+    return int(max(int(threads), 1) * peak / 2**20) + 1, queue_minutes(cpu, threads)
+
+
 @dataclass
 class Point:
     """One study of a (possibly one-point) sweep: its directory and resolved config."""
@@ -195,10 +219,37 @@ class Plan:
         return int(estimate(self.by_dir[pdir].cfg).chunk_peak_bytes / 2**20) + 1
 
     def chunk_runtime_min(self, pdir: str) -> int:
-        from .perf.cost import estimate
+        from .perf.cost import estimate, queue_minutes
 
-        e = estimate(self.by_dir[pdir].cfg)
-        return max(5, int(3 * e.cpu_seconds_per_chunk / 60) + 5)  # generous: a queue limit, not a prediction
+        return queue_minutes(estimate(self.by_dir[pdir].cfg).cpu_seconds_per_chunk)
+
+    def reduce_resources(self, pdir: str) -> tuple[int, int]:
+        """(mem_mb, runtime min) of one sigma's reduce job (pipeline.perf.cost.reduce_job)."""
+        from .perf.cost import reduce_job
+
+        return reduce_job(self.by_dir[pdir].cfg)
+
+    def products_resources(self, pdir: str) -> tuple[int, int]:
+        """(mem_mb, runtime min) of the summarize and figures jobs of a point, or of the sweep (``self.out``):
+        the largest point's (pipeline.perf.cost.products_job)."""
+        from .perf.cost import products_job
+
+        points = self.points if pdir == self.out and self.sweep is not None else [self.by_dir[pdir]]
+        jobs = [products_job(p.cfg) for p in points]
+        return max(j[0] for j in jobs) * (len(points) if len(points) > 1 else 1), max(j[1] for j in jobs)
+
+    def rare_level_runtime_min(self, threads: int) -> int:
+        """Queue limit of one subset-simulation level (rare_event.n_per_level runs of the study's config)."""
+        from .perf.cost import job_cpu_seconds, queue_minutes
+
+        cfg = self.points[0].cfg
+        return queue_minutes(job_cpu_seconds(cfg, cfg.rare_event.n_per_level if cfg.rare_event else 1), threads)
+
+    def small_job_minutes(self) -> int:
+        """Queue limit of a job that runs no solver and reads small products (the fixed start-up cost)."""
+        from .perf.cost import job_cpu_seconds, queue_minutes
+
+        return queue_minutes(job_cpu_seconds(self.cfg, 0))
 
 
 def merged_config(snakemake_config: dict, default: Path = DEFAULT_STUDY) -> tuple[dict, list[str]]:
@@ -268,6 +319,21 @@ class SensitivityPlan:
     @property
     def figure(self) -> str:
         return f"{self.dir}/figures/sensitivity.png"
+
+    def chunk_runtime_min(self) -> int:
+        """Queue limit of one chunk job: the study's solver CPU time (sensitivity.analysis.estimate_cost) over
+        its chunk jobs, plus a job's start-up."""
+        from .perf.cost import job_cpu_seconds, queue_minutes
+        from .sensitivity.analysis import estimate_cost
+
+        _, _, cpu = estimate_cost(self.cfg)
+        return queue_minutes(job_cpu_seconds(self.cfg, 0) + cpu / max(len(self.chunk_files()), 1))
+
+    def small_job_minutes(self) -> int:
+        """Queue limit of the product job (no solver runs)."""
+        from .perf.cost import job_cpu_seconds, queue_minutes
+
+        return queue_minutes(job_cpu_seconds(self.cfg, 0))
 
     def warm(self) -> list[str]:
         """The warm-up stamp the chunk jobs wait for (the solver model only)."""
@@ -343,14 +409,18 @@ class MlmcPlan:
 
         return plan_files(self.out, yaml.safe_load(Path(plan_path).read_text()))
 
+    def small_job_minutes(self) -> int:
+        """Queue limit of a round's plan and of the product (no solver runs)."""
+        from .perf.cost import job_cpu_seconds, queue_minutes
+
+        return queue_minutes(job_cpu_seconds(self.cfg, 0))
+
     def level_runtime_min(self, level: int, count: int) -> int:
         """A generous queue limit for one level file (both grids), from the cost model's steps and grind time."""
-        from .perf.cost import grind_ns, steps_per_realization
         from .mlmc.runs import level_config
+        from .perf.cost import job_cpu_seconds, queue_minutes, solve_cpu_seconds
 
-        g, _ = grind_ns(self.cfg.model.flow)
-        cpu = 0.0
+        cpu = job_cpu_seconds(self.cfg, 0)
         for lv in range(max(level - 1, 0), level + 1):
-            c = level_config(self.cfg, lv)
-            cpu += g * 1e-9 * c.grid.cells * steps_per_realization(c) * count
-        return max(5, int(3 * cpu / 60) + 5)
+            cpu += solve_cpu_seconds(level_config(self.cfg, lv), count)
+        return queue_minutes(cpu)

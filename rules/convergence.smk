@@ -17,6 +17,9 @@ rule convergence:
     benchmark:
         "results/convergence/benchmarks/convergence.tsv"
     threads: 2
+    resources:
+        mem_mb=lambda w, threads: convergence_resources(CONVERGENCE, threads)[0],
+        runtime=lambda w, threads: convergence_resources(CONVERGENCE, threads)[1],
     conda:
         ENV
     shell:

@@ -28,6 +28,9 @@ rule mlmc_warmup:
     log:
         f"{MO}/logs/mlmc_warmup.log",
     threads: 2
+    resources:
+        mem_mb=1000,
+        runtime=15  # a cold compile of the kernels, as the study's warm-up,
     conda:
         ENV
     shell:
@@ -78,6 +81,8 @@ checkpoint mlmc_round:
         levels=lambda w, input: f"--levels {' '.join(input.levels)}" if input.levels else "",
     log:
         f"{MO}/logs/mlmc_round_s{{s}}_k{{k}}.log",
+    resources:
+        runtime=M.small_job_minutes(),
     conda:
         ENV
     shell:
@@ -94,6 +99,8 @@ rule mlmc_product:
         fig=report(f"{MO}/figures/mlmc.png", category="Multilevel Monte Carlo"),
     log:
         f"{MO}/logs/mlmc_product.log",
+    resources:
+        runtime=M.small_job_minutes(),
     conda:
         ENV
     shell:

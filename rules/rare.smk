@@ -33,6 +33,9 @@ rule rare_level:
     benchmark:
         f"{OUT}/benchmarks/rare_s{{s}}_l{{l}}.tsv"
     threads: 2  # a level is a sequence of batches; threads split each batch's lanes (bits unchanged)
+    resources:
+        mem_mb=P.chunk_mem_mb(OUT) if RARE is not None else 1000,
+        runtime=lambda w, threads: P.rare_level_runtime_min(threads),
     conda:
         ENV
     shell:
@@ -48,6 +51,9 @@ rule rare_product:
         f"{OUT}/products/rare_events.nc",
     log:
         f"{OUT}/logs/rare_product.log",
+    resources:
+        mem_mb=P.products_resources(OUT)[0],
+        runtime=P.small_job_minutes(),
     conda:
         ENV
     shell:
@@ -64,6 +70,9 @@ rule rare_figure:
         mc=" ".join(RARE_MC),  # plain Monte Carlo chunk files, where they exist (not required)
     log:
         f"{OUT}/logs/rare_figure.log",
+    resources:
+        mem_mb=P.products_resources(OUT)[0],
+        runtime=P.small_job_minutes(),
     conda:
         ENV
     shell:

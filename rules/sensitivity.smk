@@ -19,6 +19,9 @@ rule sensitivity_warmup:
     log:
         f"{SOUT}/logs/sensitivity_warmup.log",
     threads: 2
+    resources:
+        mem_mb=1000,
+        runtime=15  # a cold compile of the kernels, as the study's warm-up,
     conda:
         ENV
     shell:
@@ -38,6 +41,9 @@ rule sensitivity_chunk:
     benchmark:
         f"{SOUT}/benchmarks/sensitivity_chunk_{{k}}.tsv"
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=lambda w: SENS.chunk_runtime_min(),
     conda:
         ENV
     shell:
@@ -53,6 +59,9 @@ rule sensitivity_product:
         fig=report(SENS.figure, category="Sensitivity"),
     log:
         f"{SOUT}/logs/sensitivity_product.log",
+    resources:
+        mem_mb=1000,
+        runtime=lambda w: SENS.small_job_minutes(),
     conda:
         ENV
     shell:

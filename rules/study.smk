@@ -51,8 +51,8 @@ rule reduce:
     benchmark:
         "{pdir}/benchmarks/reduce_s{s}.tsv"
     resources:
-        mem_mb=2000,
-        runtime=30,
+        mem_mb=lambda w: P.reduce_resources(w.pdir)[0],
+        runtime=lambda w: P.reduce_resources(w.pdir)[1],
     conda:
         ENV
     shell:
@@ -68,8 +68,8 @@ rule summarize:
     log:
         "{pdir}/logs/summarize.log",
     resources:
-        mem_mb=1000,
-        runtime=10,
+        mem_mb=lambda w: P.products_resources(w.pdir)[0],
+        runtime=lambda w: P.products_resources(w.pdir)[1],
     conda:
         ENV
     shell:
@@ -88,8 +88,8 @@ rule figures:
     params:
         out_dir=lambda w, output: os.path.dirname(output[0]),
     resources:
-        mem_mb=1000,
-        runtime=10,
+        mem_mb=lambda w: P.products_resources(w.pdir)[0],
+        runtime=lambda w: P.products_resources(w.pdir)[1],
     conda:
         ENV
     shell:
@@ -107,8 +107,8 @@ if P.sweep is not None:
         log:
             f"{OUT}/logs/summarize_sweep.log",
         resources:
-            mem_mb=1000,
-            runtime=10,
+            mem_mb=P.products_resources(OUT)[0],
+            runtime=P.products_resources(OUT)[1],
         conda:
             ENV
         shell:
@@ -126,8 +126,8 @@ if P.sweep is not None:
         params:
             out_dir=f"{OUT}/figures",
         resources:
-            mem_mb=1000,
-            runtime=10,
+            mem_mb=P.products_resources(OUT)[0],
+            runtime=P.products_resources(OUT)[1],
         conda:
             ENV
         shell:

@@ -147,7 +147,8 @@ def estimate(cfg) -> Estimate:
     from ..run.netcdf import ALWAYS_SAVED, saved_fields
 
     nf = len(set(cfg.output.fields) | set(ALWAYS_SAVED))  # written by a chunk
-    nr = min(cfg.monte_carlo.chunk_size, cfg.monte_carlo.realizations)
+    # a deterministic run (no porosity block) is one realization, whatever the monte_carlo block says
+    nr = min(cfg.monte_carlo.chunk_size, cfg.monte_carlo.realizations) if cfg.porosity is not None else 1
     n_sigma = len(cfg.porosity.sigma) if cfg.porosity is not None else 1
     frames64 = 8.0 * len(saved_fields(cfg)) * nt * nx * nr  # recorded (the energy audit's fields too)
     acc64 = 8.0 * (3 * nT + N_XR_ACCUMULATORS) * nx * nr
@@ -265,3 +266,63 @@ def _duration(s: float) -> str:
     if s >= 60:
         return f"{s / 60:.3g} min"
     return f"{s:.3g} s"
+
+
+# ----------------------------------------------------------------------------------------------------
+# Queue limits of the workflow's jobs (the Snakefile's ``resources``; the SLURM profile turns them into
+# --time and --mem).  Limits, not predictions: a job that needs more is killed, one that needs less is not.
+# ----------------------------------------------------------------------------------------------------
+
+#: a job's queue limit is this many times its estimated wall time, plus QUEUE_MARGIN_MIN
+QUEUE_FACTOR = 3.0
+QUEUE_MARGIN_MIN = 5
+
+
+def queue_minutes(cpu_seconds: float, threads: int = 1) -> int:
+    """The queue limit (min) of a job of ``cpu_seconds`` spread over ``threads`` cores:
+    ``QUEUE_FACTOR`` x its wall time + ``QUEUE_MARGIN_MIN``, never below ``QUEUE_MARGIN_MIN``."""
+    wall = cpu_seconds / max(int(threads), 1)
+    return max(QUEUE_MARGIN_MIN, int(QUEUE_FACTOR * wall / 60.0) + QUEUE_MARGIN_MIN)
+
+
+def solve_cpu_seconds(cfg, runs: int) -> float:
+    """CPU s of ``runs`` solver runs of ``cfg`` (the solve only: grind time x cells x steps x runs)."""
+    return grind_ns(cfg.model.flow)[0] * 1e-9 * cfg.grid.cells * steps_per_realization(cfg) * runs
+
+
+def job_cpu_seconds(cfg, runs: int) -> float:
+    """CPU s of one job that makes ``runs`` solver runs of ``cfg``: the fixed start-up cost plus the solves."""
+    return machine_figures(cfg.model.flow).job_fixed_cpu_s + solve_cpu_seconds(cfg, runs)
+
+
+def _values_per_sigma(cfg) -> float:
+    from ..run.netcdf import ALWAYS_SAVED
+
+    nf = len(set(cfg.output.fields) | set(ALWAYS_SAVED))
+    realizations = cfg.monte_carlo.realizations if cfg.porosity is not None else 1
+    return float(nf * _frames(cfg) * cfg.grid.cells * realizations)
+
+
+def reduce_job(cfg) -> tuple[int, int]:
+    """(mem_mb, queue minutes) of ``hotspots reduce`` for one sigma: it reads every saved value of the sigma's
+    chunks once, ``products.ensemble.BLOCK_REALIZATIONS`` realizations at a time (three float64 copies of a
+    block: the read, the promotion, the sums), at the per-value rate of the chunk writer."""
+    from ..products.ensemble import BLOCK_REALIZATIONS
+
+    values = _values_per_sigma(cfg)
+    realizations = cfg.monte_carlo.realizations if cfg.porosity is not None else 1
+    block = values / max(realizations, 1) * min(BLOCK_REALIZATIONS, realizations)
+    mem = BASE_BYTES + 3 * 8.0 * block + PRODUCT_XT_VARS * 8.0 * cfg.grid.cells * _frames(cfg)
+    fig = machine_figures(cfg.model.flow)
+    cpu = fig.job_fixed_cpu_s + 1e-9 * fig.output_ns_per_value * values
+    return int(mem / 2**20) + 1, queue_minutes(cpu)
+
+
+def products_job(cfg) -> tuple[int, int]:
+    """(mem_mb, queue minutes) of a job that reads the per-sigma products of ``cfg`` whole (summarize,
+    figures): the products' (x, t) variables in float64, twice, at the chunk writer's per-value rate."""
+    n_sigma = len(cfg.porosity.sigma) if cfg.porosity is not None else 1
+    values = n_sigma * PRODUCT_XT_VARS * cfg.grid.cells * _frames(cfg)
+    fig = machine_figures(cfg.model.flow)
+    cpu = fig.job_fixed_cpu_s + 1e-9 * fig.output_ns_per_value * values
+    return int((BASE_BYTES + 2 * 8.0 * values) / 2**20) + 1, queue_minutes(cpu)
