@@ -8,8 +8,8 @@
 #   snakemake sensitivity --cores 2                            # Sobol' indices (configs/sensitivity.yaml)
 # The rules are in rules/*.smk: study (chunks, products, summary, figures, sweeps), rare, convergence,
 # sensitivity, mlmc.
-# Each rule reads its stage file <dir>/stages/<stage>.yaml, rewritten only when the config part or the code
-# the stage uses changes (pipeline/workflow.py), so reruns follow what changed.
+# Each rule reads its stage file <dir>/stages/<stage>-<digest>.yaml, named by the hash of the config part and
+# the code the stage uses (pipeline/workflow.py, pipeline/codehash.py), so reruns follow what changed.
 import os
 import re
 import sys
@@ -22,7 +22,9 @@ from pipeline.workflow import (DEFAULT_CONVERGENCE, DEFAULT_SENSITIVITY, DEFAULT
 SENS_REQUESTED = sensitivity_requested(sys.argv)
 P = plan(config, local=workflow.local_exec, default=DEFAULT_SENSITIVITY if SENS_REQUESTED else DEFAULT_STUDY)
 OUT = P.out
-ENV = "pipeline/envs/hotspots.yaml"
+# absolute paths: a relative one in rules/*.smk would be read relative to rules/
+ENV = os.path.join(workflow.basedir, "pipeline", "envs", "hotspots.yaml")
+CAPTION = os.path.join(workflow.basedir, "pipeline", "report", "figure.rst")
 
 
 wildcard_constraints:
@@ -37,6 +39,21 @@ report: "pipeline/report/workflow.rst"
 rule all:
     input:
         P.targets(),
+
+
+# Stage files: <dir>/stages/<stage>-<digest>.yaml, the digest of (the config part, the code) the stage uses in
+# the name (pipeline/workflow.py); a new digest is a new file, which the rules reading it then rerun for.
+# Written here, not when the Snakefile is parsed (dry runs and cluster jobs parse it too).
+rule stage_file:
+    output:
+        "{sdir}/stages/{stage}-{digest}.yaml",
+    wildcard_constraints:
+        sdir=r".+",
+        stage=r"[a-z_]+",
+        digest=r"[0-9a-f]+",
+    localrule: True
+    shell:
+        "hotspots stage-file -o {output}"
 
 
 include: "rules/study.smk"

@@ -183,6 +183,10 @@ def _parser():
     p.add_argument("--pathwise-figure", help="also write the pathwise figure of the Monte Carlo part (PNG) here")
     p.add_argument("--jobs", type=_positive_int, default=1, help="processes for the runs of the study")
 
+    p = _verb(sub, "stage-file", _stage_file, "write a workflow stage file <dir>/stages/<stage>-<digest>.yaml (run by "
+              "the Snakefile's stage_file rule, which hands over the workflow's config)", config=False)
+    _output(p)
+
     p = _verb(sub, "bench", _bench, "grind-time benchmark; prints one JSON object", config=False)
     p.add_argument("--cells", type=_positive_int, default=200)
     p.add_argument("--realizations", type=_positive_int, default=64)
@@ -332,6 +336,15 @@ def _bench(args):
                   chunk_realizations=args.chunk_realizations if args.chunk_job else 0, save=args.save)
     except ValueError as e:
         raise BadInput(str(e)) from None
+    return 0
+
+
+def _stage_file(args):
+    from .workflow import WORKFLOW_ENV, write_stage_file
+
+    _check_output(args.output)
+    for path in write_stage_file(args.output, os.environ.get(WORKFLOW_ENV)):
+        _progress(f"wrote {path}")
     return 0
 
 

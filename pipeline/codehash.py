@@ -1,8 +1,9 @@
 """Which code a workflow stage runs, derived from the code itself, and its hash (docs/design.md 6, "Reruns").
 
-A *stage* is named by its stage file ``<dir>/stages/<stage>.yaml``; the stage's rules are the Snakemake
-rules (``Snakefile``, ``rules/*.smk``) that read that file, and its *verbs* are the ``hotspots`` verbs those
-rules' shell commands call.  A verb's code is its handler in ``pipeline/cli.py`` (with the ``cli`` functions it
+A *stage* is named by its stage file ``<dir>/stages/<stage>-<digest>.yaml``; the stage's rules are the
+Snakemake rules (``Snakefile``, ``rules/*.smk``) that read that file (their inputs name it as
+``P.stage(dir, "<stage>")``, ``M.stage("<stage>")`` or ``<stage>_stage(...)``), and its *verbs* are the
+``hotspots`` verbs those rules' shell commands call.  A verb's code is its handler in ``pipeline/cli.py`` (with the ``cli`` functions it
 calls and ``main``, which loads the config) plus the import closure of every ``pipeline``/``solver`` module
 those functions import, module-level and function-level imports alike, with the packages' ``__init__.py``.
 The hash of a stage is sha256 over (relative path, bytes) of those files and the source text of those
@@ -22,7 +23,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("pipeline", "solver")
 _RULE = re.compile(r"^[ \t]*(?:rule|checkpoint)\s+\w+\s*:", re.M)
-_STAGE_FILE = re.compile(r"stages/(\w+)\.yaml")
+#: how a rule names its stage file: ``P.stage(w.pdir, "chunk")``, ``M.stage("mlmc")``, ``convergence_stage(...)``
+_STAGE_FILE = re.compile(r"\.stage\([^()]*?\"(\w+)\"\s*\)|\b(\w+)_stage\(")
 _VERB = re.compile(r"\bhotspots ([a-z][a-z-]*)")
 _VERB_BUILDERS = ("_verb", "_files_to_one")
 
@@ -43,7 +45,7 @@ def stage_verbs(root: Path = ROOT) -> dict[str, tuple[str, ...]]:
         for a, b in zip(starts, starts[1:]):
             block = text[a:b]
             verbs = set(_VERB.findall(block))
-            for stage in set(_STAGE_FILE.findall(block)):
+            for stage in {a or b for a, b in _STAGE_FILE.findall(block)}:
                 out.setdefault(stage, set()).update(verbs)
     return {s: tuple(sorted(v)) for s, v in sorted(out.items())}
 
@@ -149,7 +151,7 @@ def verb_code(verbs, root: Path = ROOT) -> tuple[list[str], set[str]]:
 def _stage_code(stage: str, root: Path) -> tuple[tuple[str, ...], tuple[Path, ...]]:
     verbs = stage_verbs(root).get(stage)
     if not verbs:
-        raise ValueError(f"no workflow rule reads stages/{stage}.yaml and calls a hotspots verb")
+        raise ValueError(f"no workflow rule reads the stage file of {stage!r} and calls a hotspots verb")
     sources, modules = verb_code(verbs, root)
     files = sorted({_module_file(m, root) for m in modules} - {None})
     return tuple(sources), tuple(files)

@@ -28,17 +28,20 @@ panels against the swept key.  A study without a sweep is its own single point: 
 from __future__ import annotations
 
 import hashlib
+import json
+import os
 import re
 import sys
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from .codehash import code_hash
-from .config import ConfigError, _merge, config_from_dict, yaml_load
+from .config import DEFAULTS_FILE, ConfigError, _merge, config_from_dict, yaml_load
 from .figures.names import FIGURES, SWEEP_FIGURES  # noqa: F401  (re-exported to the Snakefile)
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_STUDY = ROOT / "configs" / "paper.yaml"
+DEFAULT_STUDY = Path(DEFAULTS_FILE)  # the built-in defaults (a packaged copy in a non-editable install)
 DEFAULT_SENSITIVITY = ROOT / "configs" / "sensitivity.yaml"
 DEFAULT_CONVERGENCE = ROOT / "configs" / "convergence.yaml"
 _EXP_FLOAT = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$")
@@ -79,7 +82,7 @@ def stage_digest(cfg, stage: str) -> str:
         if isinstance(sub, dict):
             sub.pop(last, None)
     text = yaml_dump_sorted(d)
-    return hashlib.sha256((text + "\0" + code_hash(stage)).encode()).hexdigest()
+    return hashlib.sha256((text + "\0" + _code_hash(stage)).encode()).hexdigest()
 
 
 def yaml_dump_sorted(d) -> str:
@@ -88,40 +91,107 @@ def yaml_dump_sorted(d) -> str:
     return yaml.safe_dump(d, sort_keys=True)
 
 
-def _write_if_changed(path: Path, text: str, same) -> None:
-    """Write ``text`` to ``path`` (atomically) unless the file exists and ``same(old_text)``."""
-    if path.exists():
-        try:
-            if same(path.read_text()):
-                return
-        except OSError:
-            pass
+#: the environment variable through which the Snakefile hands its config to ``hotspots stage-file``
+WORKFLOW_ENV = "HOTSPOTS_WORKFLOW"
+DIGEST_CHARS = 16
+
+
+def stage_path(directory, stage: str, digest: str) -> str:
+    """``<directory>/stages/<stage>-<digest>.yaml``: the digest is in the name, so a changed config part or code
+    is a new file that the rules' inputs name (and Snakemake makes, then reruns what reads it)."""
+    return f"{directory}/stages/{stage}-{digest[:DIGEST_CHARS]}.yaml"
+
+
+def stage_text(cfg, stage: str, digest: str) -> str:
+    return _HEADER.format(stage=stage, digest=digest) + cfg.to_yaml()
+
+
+@lru_cache(maxsize=None)
+def _code_hash(stage: str) -> str:
+    return code_hash(stage)
+
+
+def convergence_digest(study_file: str) -> str:
+    """Hash of (the resolved convergence study: config and ``convergence`` block, the code of its verb)."""
+    from .studies.convergence import load_study
+
+    cfg, study = load_study(study_file)
+    return hashlib.sha256((cfg.to_yaml() + "\0" + yaml_dump_sorted(study) + "\0" + _code_hash("convergence"))
+                          .encode()).hexdigest()
+
+
+def convergence_stage(study_file: str, directory: str = "results/convergence") -> str:
+    """The path of the convergence study's stage file (written by ``hotspots stage-file``): the study file's
+    text under a header with :func:`convergence_digest`, so an edit of the study or of the code of
+    ``hotspots convergence`` reruns the study and nothing else."""
+    return stage_path(directory, "convergence", convergence_digest(study_file))
+
+
+def _write_atomic(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text)
     tmp.replace(path)
 
 
-def write_stage(cfg, directory: Path, stage: str) -> str:
-    """Write ``<directory>/stages/<stage>.yaml`` if its digest changed; return its path."""
-    header = _HEADER.format(stage=stage, digest=stage_digest(cfg, stage))
-    path = Path(directory) / "stages" / f"{stage}.yaml"
-    _write_if_changed(path, header + cfg.to_yaml(), lambda old: old.startswith(header))
-    return str(path)
+def workflow_payload(snakemake_config: dict, default: Path, convergence: Path) -> str:
+    """What ``hotspots stage-file`` needs to recompute the plan: Snakemake's config and the default studies."""
+    return json.dumps({"config": snakemake_config, "default": str(default), "convergence": str(convergence)},
+                      sort_keys=True, default=str)
 
 
-def convergence_stage(study_file: str, path: str) -> str:
-    """Write the stage file ``path`` (``<dir>/stages/convergence.yaml``) if its digest changed; return ``path``.  The file is the study
-    file's text under a header with the hash of (the resolved study config and ``convergence`` block, the code
-    of the ``convergence`` verb), so an edit of the study or of that code reruns the study and nothing else."""
-    from .studies.convergence import load_study
+def write_stage_file(output: str, payload: str | None) -> list[str]:
+    """Write the stage file ``output`` (``<dir>/stages/<stage>-<digest>.yaml``) from the workflow ``payload``
+    (:func:`workflow_payload`), with the resolved ``<dir>/config.yaml`` beside it, and remove that stage's
+    older files; returns the paths written.  Raises ``BadInput`` when the payload is missing or the plan it
+    gives names another file (the study or the code changed after Snakemake planned the jobs)."""
+    from .errors import BadInput
 
-    cfg, study = load_study(study_file)
-    digest = hashlib.sha256((cfg.to_yaml() + "\0" + yaml_dump_sorted(study) + "\0" + code_hash("convergence"))
-                            .encode()).hexdigest()
-    header = _HEADER.format(stage="convergence", digest=digest)
-    _write_if_changed(Path(path), header + Path(study_file).read_text(), lambda old: old.startswith(header))
-    return str(path)
+    if not payload:
+        raise BadInput(f"{output}: stage files are written inside a workflow ({WORKFLOW_ENV} is not set)")
+    m = re.fullmatch(r"(?P<dir>.+)/stages/(?P<stage>\w+)-[0-9a-f]+\.yaml", str(output))
+    if m is None:
+        raise BadInput(f"{output}: expected <dir>/stages/<stage>-<digest>.yaml")
+    directory, stage = m["dir"], m["stage"]
+    data = json.loads(payload)
+    if stage == "convergence":
+        study = data["convergence"]
+        digest = convergence_digest(study)
+        text, people = _HEADER.format(stage=stage, digest=digest) + Path(study).read_text(), None
+    else:
+        p = Plan(_resolved(data["config"], Path(data["default"])))
+        cfg = _stage_owner(p, directory, stage)
+        digest = stage_digest(cfg, stage)
+        text, people = stage_text(cfg, stage, digest), cfg.to_yaml()
+    expected = stage_path(directory, stage, digest)
+    if expected != str(output):
+        raise BadInput(f"{output}: the study or the code changed after the workflow was planned ({expected} now); "
+                       "run snakemake again")
+    _write_atomic(Path(output), text)
+    written = [str(output)]
+    if people is not None:
+        _write_atomic(Path(directory) / "config.yaml", people)
+        written.append(f"{directory}/config.yaml")
+    for old in Path(directory, "stages").glob(f"{stage}-*.yaml"):
+        if old.name != Path(output).name:
+            old.unlink(missing_ok=True)
+    return written
+
+
+def _stage_owner(p: Plan, directory: str, stage: str):
+    """The config whose stage file ``<directory>/stages/<stage>-*.yaml`` is: a point's, the sweep's, or the
+    multilevel study's."""
+    if stage == "mlmc":
+        m = MlmcPlan(p)
+        if directory == m.out:
+            return m.cfg
+    if directory == p.out and p.sweep is not None and stage in ("summarize", "figures"):
+        return p.cfg
+    if directory in p.by_dir:
+        return p.by_dir[directory].cfg
+    from .errors import BadInput
+
+    raise BadInput(f"{directory}: not a directory of this workflow's plan")
 
 
 def convergence_resources(study_file: str, threads: int) -> tuple[int, int]:
@@ -176,23 +246,19 @@ class Plan:
         else:
             self.points = [Point(f"{self.out}/point_{n:03d}", p) for n, p in enumerate(cfg.points())]
         self.by_dir = {p.dir: p for p in self.points}
+        self._stages: dict[tuple[str, str], str] = {}
 
     @property
     def point_dirs(self) -> list[str]:
         return [p.dir for p in self.points]
 
-    def write_files(self) -> None:
-        """config.yaml (the resolved config, for people) and the stage files of every point and the sweep."""
-        for p in self.points:
-            _write_if_changed(Path(p.dir) / "config.yaml", p.cfg.to_yaml(), lambda old, t=p.cfg.to_yaml(): old == t)
-            for stage in STAGE_IGNORES:
-                if stage != "sensitivity" or p.cfg.sensitivity is not None:
-                    write_stage(p.cfg, Path(p.dir), stage)
-        if self.sweep is not None:
-            text = self.cfg.to_yaml()
-            _write_if_changed(Path(self.out) / "config.yaml", text, lambda old: old == text)
-            for stage in ("summarize", "figures"):
-                write_stage(self.cfg, Path(self.out), stage)
+    def stage(self, directory: str, stage: str) -> str:
+        """The path of the stage file of ``stage`` for a point directory (or the sweep's, ``self.out``)."""
+        key = (directory, stage)
+        if key not in self._stages:
+            cfg = self.cfg if directory == self.out and self.sweep is not None else self.by_dir[directory].cfg
+            self._stages[key] = stage_path(directory, stage, stage_digest(cfg, stage))
+        return self._stages[key]
 
     def chunk_files(self, pdir: str, s) -> list[str]:
         return [f"{pdir}/sigma_{s}/chunk_{c}.nc" for c in self.by_dir[pdir].chunks]
@@ -259,18 +325,27 @@ def merged_config(snakemake_config: dict, default: Path = DEFAULT_STUDY) -> tupl
     overrides = raw.pop("set", []) or []
     if isinstance(overrides, str):
         overrides = [overrides]
-    if "study" not in raw:  # no --configfile: the default study, with any --config keys merged on top
+    if "study" not in raw and Path(default).resolve() != Path(DEFAULTS_FILE).resolve():
+        # no --configfile: the default study under any --config keys (the built-in defaults themselves are
+        # merged by config_from_dict, once)
         raw = _merge(yaml_load(Path(default).read_text()), raw)
     return raw, list(overrides)
 
 
-def plan(snakemake_config: dict, local: bool = True, default: Path = DEFAULT_STUDY) -> Plan:
-    """The workflow plan from Snakemake's ``config``; writes the config and stage files; exits 2 on a bad
-    config (one line per error) and, when jobs run on this machine (``local``), on a chunk job that needs
-    more memory than it has (a cluster's jobs are checked by ``hotspots run-chunk`` on their node)."""
+def _resolved(snakemake_config: dict, default: Path):
+    """The Config of Snakemake's ``config`` over the study ``default``; raises ConfigError."""
     raw, overrides = merged_config(snakemake_config, default)
+    return config_from_dict(raw, overrides)
+
+
+def plan(snakemake_config: dict, local: bool = True, default: Path = DEFAULT_STUDY) -> Plan:
+    """The workflow plan from Snakemake's ``config``.  It writes no file (a dry run, ``--lint`` and every cluster
+    job parse the Snakefile too): the stage files are made by the ``stage_file`` rule, through
+    ``hotspots stage-file``, which recomputes this plan from :data:`WORKFLOW_ENV`.  Exits 2 on a bad config
+    (one line per error) and, when jobs run on this machine (``local``), on a chunk job that needs more memory
+    than it has (a cluster's jobs are checked by ``hotspots run-chunk`` on their node)."""
     try:
-        cfg = config_from_dict(raw, overrides)
+        cfg = _resolved(snakemake_config, default)
     except ConfigError as e:
         for line in e.errors:
             print(f"config error: {line}", file=sys.stderr)
@@ -284,7 +359,7 @@ def plan(snakemake_config: dict, local: bool = True, default: Path = DEFAULT_STU
         sys.exit(2)
     for line in est.lines():
         print(f"[hotspots] {line}", file=sys.stderr)
-    p.write_files()
+    os.environ[WORKFLOW_ENV] = workflow_payload(snakemake_config, default, DEFAULT_CONVERGENCE)
     return p
 
 
@@ -301,9 +376,11 @@ class SensitivityPlan:
     dir: str
     cfg: object | None
 
-    @property
-    def stage(self) -> str:
-        return f"{self.dir}/stages/sensitivity.yaml"
+    def stage(self, name: str = "sensitivity") -> str:
+        """The path of the sensitivity stage file (a placeholder when there is no sensitivity study)."""
+        if self.cfg is None:
+            return f"{self.dir}/stages/{name}-none.yaml"
+        return stage_path(self.dir, name, stage_digest(self.cfg, name))
 
     def chunk_files(self) -> list[str]:
         if self.cfg is None:
@@ -397,9 +474,13 @@ class MlmcPlan:
                 sys.exit(2)
         self.cfg = cfg
         self.out = f"results/{cfg.study}"
-        self.stage = write_stage(cfg, Path(self.out), "mlmc")
+        self._stage = stage_path(self.out, "mlmc", stage_digest(cfg, "mlmc"))
         self.sigmas = range(len(cfg.porosity.sigma))
         self.rounds = cfg.mlmc.max_rounds
+
+    def stage(self, name: str = "mlmc") -> str:
+        """The path of the multilevel study's stage file."""
+        return self._stage
 
     def plan_files(self, plan_path: str) -> list[str]:
         """The level files the plan at ``plan_path`` (an existing round file) asks for."""

@@ -7,7 +7,7 @@ rule convergence:
     input:
         # its stage file, written when the DAG needs it: the study file's text, headed by the hash of the
         # resolved study and of the code of `hotspots convergence` (an edit under solver/ reruns it)
-        lambda w: convergence_stage(CONVERGENCE, "results/convergence/stages/convergence.yaml"),
+        lambda w: convergence_stage(CONVERGENCE),
     output:
         nc="results/convergence/products/convergence.nc",
         fig=report("results/convergence/figures/convergence.png", category="Convergence"),

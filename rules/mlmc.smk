@@ -22,7 +22,7 @@ rule mlmc:
 
 rule mlmc_warmup:
     input:
-        f"{MO}/stages/mlmc.yaml",
+        M.stage("mlmc"),
     output:
         f"{MO}/.numba_warm_mlmc",
     log:
@@ -40,7 +40,7 @@ rule mlmc_warmup:
 
 rule mlmc_level:
     input:
-        config=f"{MO}/stages/mlmc.yaml",
+        config=M.stage("mlmc"),
         warm=f"{MO}/.numba_warm_mlmc",
     output:
         f"{MO}/mlmc/sigma_{{s}}/level_{{l}}/samples_{{a}}_{{b}}.nc",
@@ -68,7 +68,7 @@ rule mlmc_level:
 
 checkpoint mlmc_round:
     input:
-        config=f"{MO}/stages/mlmc.yaml",
+        config=M.stage("mlmc"),
         previous=lambda w: [] if int(w.k) == 0 else [f"{MO}/mlmc/sigma_{w.s}/round_{int(w.k) - 1}.yaml"],
         levels=lambda w: [] if int(w.k) == 0 else _round_files(w.s, int(w.k) - 1),
     output:
@@ -92,7 +92,7 @@ checkpoint mlmc_round:
 
 rule mlmc_product:
     input:
-        config=f"{MO}/stages/mlmc.yaml",
+        config=M.stage("mlmc"),
         levels=lambda w: [f for s in M.sigmas for f in _round_files(s, M.rounds - 1)],
     output:
         nc=f"{MO}/products/mlmc.nc",

@@ -18,7 +18,7 @@ rule rare:
 
 rule rare_level:
     input:
-        config=f"{OUT}/stages/rare.yaml",
+        config=P.stage(OUT, "rare") if RARE is not None else [],
         warm=f"{OUT}/.numba_warm",
         previous=lambda w: [] if int(w.l) == 0 else [f"{OUT}/rare/sigma_{w.s}/level_{int(w.l) - 1}.nc"],
     output:
@@ -45,7 +45,7 @@ rule rare_level:
 
 rule rare_product:
     input:
-        config=f"{OUT}/stages/rare.yaml",
+        config=P.stage(OUT, "rare") if RARE is not None else [],
         levels=expand(f"{OUT}/rare/sigma_{{s}}/level_{RARE_LEVELS - 1}.nc", s=RARE.sigmas if RARE is not None else []),
     output:
         f"{OUT}/products/rare_events.nc",
@@ -62,7 +62,7 @@ rule rare_product:
 
 rule rare_figure:
     input:
-        config=f"{OUT}/stages/rare.yaml",
+        config=P.stage(OUT, "rare") if RARE is not None else [],
         product=f"{OUT}/products/rare_events.nc",
     output:
         f"{OUT}/figures/rare_events.png",

@@ -13,7 +13,7 @@ rule sensitivity:
 
 rule sensitivity_warmup:
     input:
-        f"{SOUT}/stages/sensitivity.yaml",
+        SENS.stage("sensitivity"),
     output:
         f"{SOUT}/.numba_warm_sensitivity",
     log:
@@ -30,7 +30,7 @@ rule sensitivity_warmup:
 
 rule sensitivity_chunk:
     input:
-        config=f"{SOUT}/stages/sensitivity.yaml",
+        config=SENS.stage("sensitivity"),
         warm=SENS.warm(),
     output:
         f"{SOUT}/sensitivity/chunk_{{k}}.nc",
@@ -52,7 +52,7 @@ rule sensitivity_chunk:
 
 rule sensitivity_product:
     input:
-        config=f"{SOUT}/stages/sensitivity.yaml",
+        config=SENS.stage("sensitivity"),
         chunks=SENS.chunk_files(),
     output:
         nc=SENS.product,

@@ -4,7 +4,7 @@
 
 rule warmup:
     input:
-        "{pdir}/stages/chunk.yaml",
+        lambda w: P.stage(w.pdir, "chunk"),
     output:
         "{pdir}/.numba_warm",
     log:
@@ -21,7 +21,7 @@ rule warmup:
 
 rule chunk:
     input:
-        config="{pdir}/stages/chunk.yaml",
+        config=lambda w: P.stage(w.pdir, "chunk"),
         warm="{pdir}/.numba_warm",
     output:
         "{pdir}/sigma_{s}/chunk_{c}.nc",
@@ -42,7 +42,7 @@ rule chunk:
 
 rule reduce:
     input:
-        config="{pdir}/stages/reduce.yaml",
+        config=lambda w: P.stage(w.pdir, "reduce"),
         chunks=lambda w: P.chunk_files(w.pdir, w.s),
     output:
         "{pdir}/products/sigma_{s}.nc",
@@ -61,7 +61,7 @@ rule reduce:
 
 rule summarize:
     input:
-        config="{pdir}/stages/summarize.yaml",
+        config=lambda w: P.stage(w.pdir, "summarize"),
         products=lambda w: P.product_files(w.pdir),
     output:
         "{pdir}/products/summary.nc",
@@ -78,11 +78,11 @@ rule summarize:
 
 rule figures:
     input:
-        config="{pdir}/stages/figures.yaml",
+        config=lambda w: P.stage(w.pdir, "figures"),
         summary="{pdir}/products/summary.nc",
         products=lambda w: P.product_files(w.pdir),
     output:
-        [report(f"{{pdir}}/figures/{name}", category="Figures", caption="pipeline/report/figure.rst") for name in FIGURES],
+        [report(f"{{pdir}}/figures/{name}", category="Figures", caption=CAPTION) for name in FIGURES],
     log:
         "{pdir}/logs/figures.log",
     params:
@@ -100,7 +100,7 @@ if P.sweep is not None:
 
     rule summarize_sweep:
         input:
-            config=f"{OUT}/stages/summarize.yaml",
+            config=P.stage(OUT, "summarize"),
             summaries=P.point_summaries(),
         output:
             f"{OUT}/products/summary.nc",
@@ -116,11 +116,11 @@ if P.sweep is not None:
 
     rule figures_sweep:
         input:
-            config=f"{OUT}/stages/figures.yaml",
+            config=P.stage(OUT, "figures"),
             summary=f"{OUT}/products/summary.nc",
             points=P.point_summaries(),
         output:
-            [report(f"{OUT}/figures/{name}", category="Sweep", caption="pipeline/report/figure.rst") for name in SWEEP_FIGURES],
+            [report(f"{OUT}/figures/{name}", category="Sweep", caption=CAPTION) for name in SWEEP_FIGURES],
         log:
             f"{OUT}/logs/figures_sweep.log",
         params:
