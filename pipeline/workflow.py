@@ -159,7 +159,7 @@ def write_stage_file(output: str, payload: str | None) -> list[str]:
         digest = convergence_digest(study)
         text, people = _HEADER.format(stage=stage, digest=digest) + Path(study).read_text(), None
     else:
-        p = Plan(_resolved(data["config"], Path(data["default"])))
+        p = Plan(resolved_config(data["config"], Path(data["default"])))
         cfg = _stage_owner(p, directory, stage)
         digest = stage_digest(cfg, stage)
         text, people = stage_text(cfg, stage, digest), cfg.to_yaml()
@@ -332,7 +332,7 @@ def merged_config(snakemake_config: dict, default: Path = DEFAULT_STUDY) -> tupl
     return raw, list(overrides)
 
 
-def _resolved(snakemake_config: dict, default: Path):
+def resolved_config(snakemake_config: dict, default: Path = DEFAULT_STUDY):
     """The Config of Snakemake's ``config`` over the study ``default``; raises ConfigError."""
     raw, overrides = merged_config(snakemake_config, default)
     return config_from_dict(raw, overrides)
@@ -345,7 +345,7 @@ def plan(snakemake_config: dict, local: bool = True, default: Path = DEFAULT_STU
     (one line per error) and, when jobs run on this machine (``local``), on a chunk job that needs more memory
     than it has (a cluster's jobs are checked by ``hotspots run-chunk`` on their node)."""
     try:
-        cfg = _resolved(snakemake_config, default)
+        cfg = resolved_config(snakemake_config, default)
     except ConfigError as e:
         for line in e.errors:
             print(f"config error: {line}", file=sys.stderr)
@@ -361,12 +361,6 @@ def plan(snakemake_config: dict, local: bool = True, default: Path = DEFAULT_STU
         print(f"[hotspots] {line}", file=sys.stderr)
     os.environ[WORKFLOW_ENV] = workflow_payload(snakemake_config, default, DEFAULT_CONVERGENCE)
     return p
-
-
-def resolve(snakemake_config: dict):
-    """Config object and the resolved-config path (``results/<study>/config.yaml``); exits 2 on a bad config."""
-    p = plan(snakemake_config)
-    return p.cfg, f"{p.out}/config.yaml"
 
 
 @dataclass

@@ -139,6 +139,21 @@ def test_config_code_edit_reruns_every_stage(finished, tmp_path):
     assert _would_run(repo, work) == STAGES
 
 
+def test_a_dry_run_after_a_change_writes_nothing(finished, tmp_path):
+    """Parsing the Snakefile (a dry run, --lint, every cluster job) writes no file: after a code edit that
+    changes every stage's digest, `snakemake -n` lists the reruns and leaves the results folder as it was."""
+    repo, work = _case(finished, tmp_path)
+    with open(repo / "pipeline" / "config.py", "a") as fh:
+        fh.write("# an edit\n")
+
+    def files():
+        return {p.relative_to(work).as_posix(): p.stat().st_mtime_ns for p in (work / "results").rglob("*")}
+
+    before = files()
+    assert _would_run(repo, work) == STAGES
+    assert files() == before
+
+
 def test_config_code_edit_changes_every_stage_hash(tmp_path):
     """The same without Snakemake: the code hash of every stage covers pipeline/config.py, an edit of
     pipeline/figures/paper.py changes the figures' hash only, and an edit of one verb's handler in

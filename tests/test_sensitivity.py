@@ -275,7 +275,8 @@ def test_snakemake_sensitivity_target_end_to_end_and_rerun_safe(tmp_path):
         for name in ("S1", "S1_conf", "ST", "ST_conf", "converged", "S1_half", "ST_half"):
             assert ds[name].dims == ("input", "quantity"), name
         assert int(ds.N.values[0]) == 64 and ds.attrs["Conventions"] == "CF-1.10" and ds.attrs["preset"] == "paper"
-        cfg = load_config(out / "stages" / "sensitivity.yaml")
+        (stage,) = (out / "stages").glob("sensitivity-*.yaml")
+        cfg = load_config(stage)
         ref, _ = _product(cfg, tmp_path)
         for name in ("S1", "S1_conf", "ST", "ST_conf", "values"):
             np.testing.assert_array_equal(ds[name].values, ref[name].values)
@@ -291,8 +292,12 @@ def test_snakemake_sensitivity_without_a_study_file_runs_configs_sensitivity_yam
     r = _run(*cmd, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     text = r.stdout + r.stderr
-    assert "sensitivity_chunk" in text and "sensitivity_warmup" in text
-    cfg = load_config(tmp_path / "results" / "sensitivity" / "stages" / "sensitivity.yaml")
+    assert "sensitivity_chunk" in text and "sensitivity_warmup" in text and "stage_file" in text
+    assert not (tmp_path / "results").exists()  # a dry run writes nothing, not even the stage files
+    from pipeline.workflow import DEFAULT_SENSITIVITY, resolved_config
+
+    cfg = resolved_config({"set": ["sensitivity.N=4", "sensitivity.chunk_size=2", "grid.cells=100"]},
+                          DEFAULT_SENSITIVITY)
     assert cfg.grid.cells == 100 and cfg.sensitivity.N == 4 and S.n_chunks(cfg) == 2
     assert cfg.sensitivity.inputs == load_config(ROOT / "configs" / "sensitivity.yaml").sensitivity.inputs
 
