@@ -207,14 +207,19 @@ def test_a_stage_hashes_every_module_its_jobs_import(finished, stage):
 
 
 # ------------------------------------------------------------------------------------------------
-# --config merges key by key, over the study (issue 14: the shallow merge reset sibling keys)
+# --config merges key by key, over the study (a shallow merge would reset the sibling keys)
 # ------------------------------------------------------------------------------------------------
 
 
 def test_config_block_merges_into_the_default_study():
+    """Without a study file the built-in defaults are the study: merged once, by the config loader."""
+    from pipeline.workflow import resolved_config
+
     raw, overrides = merged_config({"time": {"t_end": 2e-5}})
-    assert raw["time"] == {"t_end": 2e-5, "output_interval": DEFAULTS["time"]["output_interval"]}
-    assert raw["monte_carlo"] == DEFAULTS["monte_carlo"] and overrides == []
+    assert raw == {"time": {"t_end": 2e-5}} and overrides == []  # the defaults are not merged a second time here
+    cfg = resolved_config({"time": {"t_end": 3e-5}})
+    assert cfg.time.t_end == 3e-5 and cfg.time.output_interval == DEFAULTS["time"]["output_interval"]
+    assert cfg.to_dict()["monte_carlo"] == DEFAULTS["monte_carlo"]
 
 
 def test_config_block_merges_into_a_study_file(tmp_path):
