@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from .run import timing
-from .errors import EXIT_INPUT, EXIT_NUMERICAL, BadInput, NumericalFailure
+from .errors import EXIT_INPUT, EXIT_NUMERICAL, BadInput, IncompleteOutput, NumericalFailure
 
 
 def _thread_list(text):
@@ -254,6 +254,11 @@ def main(argv=None):
     except BadInput as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_INPUT
+    except IncompleteOutput as e:  # the outputs that could be made are written
+        for msg, trace in e.failures:
+            print(f"error: {msg}", file=sys.stderr)
+            print(trace, end="", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
@@ -523,10 +528,12 @@ def _figures(args, cfg):
     if cfg.sweep is not None:
         from .studies.sweep import sweep_figures
 
-        return sweep_figures(cfg, args.summary, args.out_dir)
+        sweep_figures(cfg, args.summary, args.out_dir)
+        return 0
     from .figures.paper import make_figures
 
-    return make_figures(cfg, args.summary, args.products, args.out_dir)
+    make_figures(cfg, args.summary, args.products, args.out_dir)
+    return 0
 
 
 def _sensitivity_verb(args, cfg):

@@ -26,6 +26,8 @@ def plot_mlmc(product, output) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from .footer import draw_footer, footer_text
+
     with xr.open_dataset(product) as ds:
         ds = ds.load()
     rows = _rows(ds)
@@ -60,6 +62,6 @@ def plot_mlmc(product, output) -> None:
     for ax in axes[-1]:
         ax.set_xlabel("level l (cells: " + ", ".join(str(int(c)) for c in ds.cells.values) + ")")
     fig.suptitle(f"multilevel Monte Carlo: preset {ds.attrs.get('preset')}, study {ds.attrs.get('study')}", fontsize=10)
-    fig.tight_layout()
+    draw_footer(fig, footer_text(ds.attrs))
     fig.savefig(output, dpi=110)
     plt.close(fig)

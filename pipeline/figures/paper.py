@@ -10,7 +10,8 @@ residence-time KDEs) and the across-sigma summary of ``hotspots summarize`` (sca
 values stacked along ``sigma``).  A value that the summary lacks is taken from the products.
 
 Every figure is titled with the preset and study that produced it and carries a footer naming the config
-(study, sigma list, realizations, grid, thresholds, energy-budget flag).  Intervals are drawn wherever the
+(study, sigma list, realizations, grid, thresholds, energy-budget flag) and the code that drew it (commit,
+library versions, CPU: :func:`pipeline.provenance.provenance_line`, footer.py).  Intervals are drawn wherever the
 products provide them (Wilson intervals of the probe fractions, bootstrap intervals of the space-time
 means and pooled fractions).  Degenerate data never stop the figures: an all-NaN KDE (no samples above a
 threshold), zero probabilities on a log axis (drawn as hollow markers at a stated floor), a missing
@@ -24,7 +25,6 @@ from __future__ import annotations
 
 import math
 import sys
-import textwrap
 import traceback
 from pathlib import Path
 
@@ -41,8 +41,10 @@ import xarray as xr  # noqa: E402
 
 from solver.state import BED_FRACTION  # noqa: E402  (bed material where inflow_fraction < BED_FRACTION)
 
-from ..products import stats  # noqa: E402
-from ..errors import EXIT_INPUT  # noqa: E402
+from ..products import front, stats  # noqa: E402
+from ..errors import BadInput, IncompleteOutput  # noqa: E402
+from ..provenance import provenance_line  # noqa: E402
+from .footer import draw_footer  # noqa: E402
 from .names import FIGURES  # noqa: E402  (the file names, in the order of _MAKERS)
 
 __all__ = ["make_figures", "open_study", "FIGURES"]
@@ -59,8 +61,8 @@ UM = 1e6  # s -> µs
 MM = 1e3  # m -> mm
 
 
-class InputError(Exception):
-    """An input file that cannot be read or is not a hotspots product/summary."""
+class InputError(BadInput):
+    """An input file that cannot be read or is not a hotspots product/summary (bad input: exit code 2)."""
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -102,6 +104,7 @@ class Study:
             self.summary = xr.Dataset(coords={"sigma": self.sigma})
         self.n = len(self.products)
         attrs = dict(self.summary.attrs) or dict(self.products[0].attrs)
+        self.attrs = attrs
         self.preset = str(attrs.get("preset", getattr(cfg, "preset", "?")))
         self.study = str(attrs.get("study", getattr(cfg, "study", "?")))
         for name, val in (("preset", self.preset), ("study", self.study)):
@@ -145,6 +148,7 @@ class Study:
         if ex is not None and np.any(ex.values > 0):
             bad = self.sigma[np.asarray(ex.values) > 0]
             parts.append("E_hs > u_p²/2 (not energy-consistent) at sigma " + ", ".join(f"{s:g}" for s in bad))
+        parts.append(provenance_line(self.attrs))
         return "; ".join(parts)
 
     def across(self, name):
@@ -176,11 +180,7 @@ def _figure(ncols, width=5.6, height=4.4):
 
 def _finish(fig, st: Study, what: str, path: Path):
     fig.suptitle(f"{what} — {st.label}", fontsize=12)
-    footer = "\n".join(textwrap.wrap(st.footer, width=int(17 * fig.get_figwidth())))
-    n_lines = footer.count("\n") + 1
-    bottom = 0.035 + 0.03 * n_lines
-    fig.tight_layout(rect=(0.0, bottom, 1.0, 0.94))
-    fig.text(0.01, 0.01, footer, fontsize=7, color="0.3", ha="left", va="bottom")
+    draw_footer(fig, st.footer, top=0.94)
     fig.savefig(path, dpi=110)
 
 
@@ -251,12 +251,11 @@ def _offsets(cv, n_series):
 
 
 def _first_bed(p: xr.Dataset, k):
-    """First cell holding bed material in frame k of the ensemble mean (0 without the tracer)."""
+    """First cell holding bed material in frame k of the ensemble mean (:func:`front.first_bed_cell`; 0 without
+    the tracer)."""
     if "mean_inflow_fraction" not in p:
         return 0
-    f = p["mean_inflow_fraction"].transpose("x", "t").values[:, k]
-    bed = np.where(f < BED_FRACTION)[0]
-    return int(bed[0]) if bed.size else f.size
+    return front.first_bed_cell(p["mean_inflow_fraction"].transpose("x", "t").values[:, k])
 
 
 def _mark_unreliable(ax, st, name, x, y, floor=None, j=None):
@@ -277,10 +276,13 @@ def _mark_unreliable(ax, st, name, x, y, floor=None, j=None):
 
 
 def _front_fit(p: xr.Dataset, init_mean):
-    """Front positions x_f(t) of <alpha_s> (midpoint crossing, sub-cell interpolated) and a line fit.
+    """Front positions x_f(t) of <alpha_s> and a line fit, by the rules of :mod:`pipeline.products.front`.
 
-    The level is the midpoint of the initial mean and the compacted value (``alpha_s_compacted``, else the
-    maximum of <alpha_s> at the last time).  Returns (t, x_f, v, x0) or None.
+    The level is the midpoint of the initial mean and the compacted value (``alpha_s_compacted``, else
+    :func:`front.front_levels` of <alpha_s> at the last time over the bed); x_f is
+    :func:`front.front_position` from the first bed cell.  A frame enters the fit only where the front lies
+    inside the bed: the first bed cell is above the level and the crossing is before the last cell.
+    Returns (t, x_f, v, x0) or None.
     """
     if "mean_alpha_s" not in p:
         return None
@@ -293,7 +295,10 @@ def _front_fit(p: xr.Dataset, init_mean):
     a_init = init_mean if init_mean is not None else float(np.nanmean(a[:, 0]))
     a_comp = _val(p, "alpha_s_compacted")
     if not np.isfinite(a_comp):
-        a_comp = float(np.nanmax(a[_first_bed(p, t.size - 1):, -1]))
+        last = _first_bed(p, t.size - 1)
+        if last >= nx:
+            return None
+        a_comp, _ = front.front_levels(a[:, -1], a_init, last)
     if not np.isfinite(a_comp) or a_comp <= a_init:
         return None
     level = 0.5 * (a_init + a_comp)
@@ -303,15 +308,11 @@ def _front_fit(p: xr.Dataset, init_mean):
         start = _first_bed(p, k)  # the front is searched in the bed material
         if start >= nx or not np.isfinite(col[start]) or col[start] <= level:
             continue
-        below = np.where(col[start:] < level)[0]
-        if below.size == 0:
+        i = front.front_cell(col, level, start)
+        if i < 0 or i >= nx - 1:
             continue
-        i = start + int(below[0])
-        if i >= nx - 1:
-            continue
-        frac = (col[i - 1] - level) / (col[i - 1] - col[i])
         tf.append(t[k])
-        xf.append(x[i - 1] + frac * (x[i] - x[i - 1]))
+        xf.append(front.front_position(col, x, level, start))
     if len(tf) < 3:
         return None
     v, x0 = np.polyfit(tf, xf, 1)
@@ -745,25 +746,23 @@ def open_study(cfg, summary_path, product_paths) -> Study:
                          f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}") from None
 
 
-def make_figures(cfg, summary_path, product_paths, out_dir) -> int:
-    """Write the PNG figures and ``captions.txt`` into ``out_dir``; return the exit code.
+def make_figures(cfg, summary_path, product_paths, out_dir) -> list[Path]:
+    """Write the PNG figures and ``captions.txt`` into ``out_dir``; return the files written.
 
-    0: every figure drawn; 1: a figure failed unexpectedly (a placeholder PNG says so, the others are
-    drawn); 2: an input cannot be read or is not a hotspots product/summary, or out_dir is not writable.
+    Raises :class:`InputError` (a :class:`~pipeline.errors.BadInput`) before anything is written when an input
+    cannot be read or is not a hotspots product/summary, BadInput when out_dir cannot be created or written,
+    and :class:`~pipeline.errors.IncompleteOutput` after writing everything when a figure failed unexpectedly
+    (a placeholder PNG says so, the other figures are drawn).
     """
     out = Path(out_dir)
-    try:
-        st = open_study(cfg, summary_path, product_paths)
-    except InputError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return EXIT_INPUT
+    st = open_study(cfg, summary_path, product_paths)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        print(f"error: {out}: cannot create the output folder: {e.strerror}", file=sys.stderr)
-        return EXIT_INPUT
-    status = 0
+        raise BadInput(f"{out}: cannot create the output folder: {e.strerror}") from None
+    failures = []
     captions = []
+    written = []
     for fname, maker in _MAKERS:
         path = out / fname
         try:
@@ -772,16 +771,17 @@ def make_figures(cfg, summary_path, product_paths, out_dir) -> int:
         except Exception as e:  # a bug or an unforeseen degenerate input: keep the other figures
             plt.close("all")
             msg = f"{type(e).__name__}: {e}".splitlines()[0]
-            print(f"error: {fname}: {msg}", file=sys.stderr)
-            traceback.print_exc(file=sys.stderr)
+            failures.append((f"{fname}: {msg}", traceback.format_exc()))
             _placeholder(st, path, fname, msg)
             cap = f"{fname}: not drawn ({msg})"
-            status = 1
+        written.append(path)
         captions.append(f"{fname}: {cap} [{st.label}; {st.footer}]")
     try:
         (out / "captions.txt").write_text("\n".join(c.replace("\n", " ") for c in captions) + "\n", encoding="utf-8")
     except OSError as e:
-        print(f"error: {out / 'captions.txt'}: {e.strerror}", file=sys.stderr)
-        return EXIT_INPUT
+        raise BadInput(f"{out / 'captions.txt'}: {e.strerror}") from None
+    written.append(out / "captions.txt")
     print(f"[hotspots] figures: {len(_MAKERS)} PNG files and captions.txt -> {out}", file=sys.stderr)
-    return status
+    if failures:
+        raise IncompleteOutput(failures)
+    return written

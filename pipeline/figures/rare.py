@@ -13,6 +13,7 @@ def plot_rare_events(cfg, product, mc_files, output) -> None:
     import matplotlib.pyplot as plt
 
     from ..rare.study import mc_exceedance
+    from .footer import draw_footer, footer_text
 
     ds = xr.open_dataset(product).load()
     T = ds.T_ig.values
@@ -44,6 +45,6 @@ def plot_rare_events(cfg, product, mc_files, output) -> None:
                  "v: MC upper bound at 0", fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=6, ncol=1)
-    fig.tight_layout()
+    draw_footer(fig, footer_text(ds.attrs, f"performance {perf}"))
     fig.savefig(output, dpi=120)
     plt.close(fig)

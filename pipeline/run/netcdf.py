@@ -16,6 +16,7 @@ from solver import state as S
 from solver.integrate import TRACKED
 
 from .. import __version__
+from ..provenance import provenance
 from .checkpoints import reach
 from ..config import AUDIT_FIELDS, OUTPUT_FIELDS
 from .fields import describe_bed
@@ -78,13 +79,15 @@ def saved_fields(cfg):
 
 
 def global_attrs(cfg, title):
-    """The global attributes of every hotspots NetCDF file: CF conventions, provenance, the resolved config,
-    F2's rate and the random bed (:func:`pipeline.run.fields.describe_bed`)."""
+    """The global attributes of every hotspots NetCDF file: CF conventions, provenance (the code's commit, the
+    libraries' versions and the host CPU: :func:`pipeline.provenance.provenance`, the same in every job of one
+    run), the resolved config, F2's rate and the random bed (:func:`pipeline.run.fields.describe_bed`)."""
     return {
         "Conventions": "CF-1.10",
         "title": title,
         "history": f"{_time.strftime('%Y-%m-%dT%H:%M:%SZ', _time.gmtime())} hotspots {__version__}",
         "source": f"hotspots {__version__}",
+        **provenance(),
         "preset": cfg.preset,
         "study": cfg.study,
         "config": cfg.to_yaml(),

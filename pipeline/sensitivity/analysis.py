@@ -614,6 +614,8 @@ def plot_sensitivity(product, output) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..figures.footer import draw_footer, footer_text
+
     ds = xr.open_dataset(product).load() if not isinstance(product, xr.Dataset) else product
     names = [str(q) for q in ds.quantity.values]
     inputs = [str(i) for i in ds.input.values]
@@ -646,7 +648,7 @@ def plot_sensitivity(product, output) -> None:
     title = (f"{what}; study {ds.attrs.get('study')}, preset {ds.attrs.get('preset')}, flow {ds.attrs.get('flow')}, "
              f"model {ds.attrs.get('model')}")
     fig.suptitle("\n".join(textwrap.wrap(title, 40 + 45 * len(names))), fontsize=8)
-    fig.tight_layout()
+    draw_footer(fig, footer_text(ds.attrs))
     fig.savefig(output, dpi=120)
     plt.close(fig)
 

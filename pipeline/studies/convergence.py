@@ -641,6 +641,8 @@ def convergence_figure(ds, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..figures.footer import draw_footer, footer_text
+
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
     n = ds.cells.values
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -686,7 +688,7 @@ def convergence_figure(ds, path):
     ax[2].set_ylim(-0.02, 1.02)
     ax[2].legend(fontsize=7)
     fig.suptitle(f"mesh convergence, preset {ds.attrs.get('preset', '?')}", fontsize=10)
-    fig.tight_layout()
+    draw_footer(fig, footer_text(ds.attrs))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -699,6 +701,8 @@ def pathwise_figure(ds, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from ..figures.footer import draw_footer, footer_text
 
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.4))
     ax = ax.ravel()
@@ -762,6 +766,6 @@ def pathwise_figure(ds, path):
     ax[5].text(0, 1, "\n".join(textwrap.fill(t, 60) for t in note), va="top", fontsize=7, transform=ax[5].transAxes)
     fig.suptitle(f"pathwise convergence, preset {ds.attrs.get('preset', '?')}, study {ds.attrs.get('study', '?')}",
                  fontsize=10)
-    fig.tight_layout()
+    draw_footer(fig, footer_text(ds.attrs))
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -19,7 +19,7 @@ import numpy as np
 import xarray as xr
 
 from ..config import ConfigError, config_from_dict, yaml_load
-from ..errors import EXIT_INPUT
+from ..errors import EXIT_INPUT, BadInput
 
 #: Units of the leaf keys a sweep may vary (SI, CF/UDUNITS spelling); keys not listed are "1".
 KEY_UNITS = {
@@ -136,13 +136,17 @@ def _series(s, var, names, mode):
     return x, label, out
 
 
-def sweep_figures(cfg, summary_path, out_dir) -> int:
-    """The paper's Fig. 4 (space-time means) and Fig. 6 (probe exceedance) panels against the swept key."""
+def sweep_figures(cfg, summary_path, out_dir) -> None:
+    """The paper's Fig. 4 (space-time means) and Fig. 6 (probe exceedance) panels against the swept key.
+
+    Raises :class:`~pipeline.errors.BadInput` when the summary is not a sweep summary or out_dir cannot be made.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ..figures.footer import draw_footer, footer_text
     from ..figures.names import SWEEP_FIGURES
 
     means_png, probe_png = SWEEP_FIGURES
@@ -151,21 +155,19 @@ def sweep_figures(cfg, summary_path, out_dir) -> int:
         names = s.attrs["sweep_dims"].split()
         names = dim_names(cfg.sweep.keys) if names == ["point"] else names
     except (OSError, ValueError, KeyError) as e:
-        print(f"error: {summary_path}: not a hotspots sweep summary: {e}", file=sys.stderr)
-        return EXIT_INPUT
+        raise BadInput(f"{summary_path}: not a hotspots sweep summary: {e}") from None
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        print(f"error: {out}: cannot create the output folder: {e.strerror}", file=sys.stderr)
-        return EXIT_INPUT
+        raise BadInput(f"{out}: cannot create the output folder: {e.strerror}") from None
     mode = cfg.sweep.mode
     title = f"{cfg.study} (preset {cfg.preset}), sweep over {', '.join(cfg.sweep.keys)}"
     sig = s["sigma"].values
     colors = plt.cm.viridis(np.linspace(0.1, 0.9, len(sig)))
     styles = ["-", "--", ":", "-."]
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, var, ylabel in ((axes[0], "mean_T_ps_spacetime", "space-time mean <T_ps>_s [K]"),
                             (axes[1], "mean_rate_spacetime", "space-time mean <Rdot>_s [s⁻¹]")):
         x, xlabel, series = _series(s, var, names, mode)
@@ -182,11 +184,12 @@ def sweep_figures(cfg, summary_path, out_dir) -> int:
             ax.set_yscale("log")
     axes[0].legend(fontsize=7)
     fig.suptitle(f"Fig. 4 panels against the swept key: {title}", fontsize=9)
+    draw_footer(fig, footer_text(s.attrs))
     fig.savefig(out / means_png, dpi=110)
     plt.close(fig)
 
     T_ig = s["T_ig"].values
-    fig, axes = plt.subplots(1, len(T_ig), figsize=(3.2 * len(T_ig), 3.6), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(T_ig), figsize=(3.2 * len(T_ig), 3.6), squeeze=False)
     for k, T in enumerate(T_ig):
         ax = axes[0, k]
         for var, marker, what in (("probe_exceedance", "o", "fixed probe"), ("front_exceedance", "s", "front")):
@@ -199,7 +202,7 @@ def sweep_figures(cfg, summary_path, out_dir) -> int:
         ax.set(xlabel=xlabel, ylabel=f"P[T_ps > {T:g} K]", ylim=(-0.02, 1.02), title=f"T_ig = {T:g} K")
     axes[0, 0].legend(fontsize=6)
     fig.suptitle(f"Fig. 6: exceedance at the probe against the swept key: {title}", fontsize=9)
+    draw_footer(fig, footer_text(s.attrs))
     fig.savefig(out / probe_png, dpi=110)
     plt.close(fig)
     print(f"[hotspots] sweep figures -> {out}", file=sys.stderr)
-    return 0
