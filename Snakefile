@@ -5,6 +5,8 @@
 #   snakemake --cores 2 --config 'set=["grid.cells=400"]' # dotted overrides, like `hotspots -s`
 #   snakemake --workflow-profile profiles/slurm           # on a SLURM cluster (README)
 #   snakemake --cores 2 sensitivity                       # Sobol' indices (configs/sensitivity.yaml)
+#   snakemake rare --cores 2 --configfile configs/quick.yaml  # a target with a study file: the target first
+#   (--configfile and --config take every word after them, so a target after them is read as a file)
 # Each rule reads its stage file <dir>/stages/<stage>.yaml, rewritten only when the config part or the code
 # the stage uses changes (pipeline/workflow.py), so reruns follow what changed.
 import os
