@@ -105,18 +105,73 @@ def test_fig5_maps_the_mean_fields_of_the_sigma_nearest_the_papers_cv(loaded, tm
     plt.close(fig)
 
 
+def _exceedance_panels(fig):
+    """{estimator variable: its axes} of Fig. 6, by panel title."""
+    titles = {"fixed probe: empirical": "probe_exceedance", "front-following probe: empirical": "front_exceedance",
+              "pooled space-time": "pooled_exceedance", "fixed probe: 1 − F_KDE": "probe_kde_exceedance"}
+    out = {}
+    for ax in fig.axes:
+        for start, name in titles.items():
+            if ax.get_title().startswith(start):
+                out[name] = ax
+    assert set(out) == set(titles), [ax.get_title() for ax in fig.axes]
+    return out
+
+
+def _never_below_the_axis(ax):
+    """No line, marker or bar of ``ax`` reaches below the bottom of its (log) y axis."""
+    bottom = ax.get_ylim()[0]
+    assert bottom > 0
+    for line in ax.lines:
+        y = np.asarray(line.get_ydata(), float)
+        assert not np.any(y[np.isfinite(y)] < bottom), (ax.get_title(), y, bottom)
+    for coll in ax.collections:
+        for seg in coll.get_segments():
+            assert np.all(np.asarray(seg)[:, 1] >= bottom), (ax.get_title(), seg, bottom)
+
+
 def test_fig6_draws_the_probe_kdes_and_the_exceedance_per_threshold(loaded, tmp_path):
+    """One panel per estimator: per threshold a line through the product's positive estimates; an estimate of
+    0 of n is a downward caret at the Wilson upper bound z^2 / (n + z^2) (closed form for k = 0), never a bar
+    down to a floor; nothing is drawn below the axis, whose bottom is a decade below the smallest positive
+    empirical value (not a fixed 1e-8)."""
     st, s, prods = loaded
-    fig, _ = _draw(figures.fig6_probe, st, tmp_path)
-    ax_c, ax_p = fig.axes[:2]
+    fig, caption = _draw(figures.fig6_probe, st, tmp_path)
+    ax_c = fig.axes[0]
     for p in prods:
         assert _has_line(ax_c, p.probe_T_grid.values, p.probe_cdf.values)
         assert _has_line(ax_c, p.front_T_grid.values, p.front_cdf.values)
-    for name in ("probe_exceedance", "pooled_exceedance"):
+    panels = _exceedance_panels(fig)
+    z2 = 1.959963984540054 ** 2
+    carets = 0
+    smallest = np.inf
+    for name, ax in panels.items():
+        _never_below_the_axis(ax)
         y = s[name].transpose("sigma", "T_ig").values
-        assert np.any(y > 0), name
-        for j in range(y.shape[1]):  # joined where positive; zeros are markers at the floor, not on the line
-            assert _has_ydata(ax_p, np.where(y[:, j] > 0, y[:, j], np.nan)), (name, j)
+        bottom = ax.get_ylim()[0]
+        if name != "probe_kde_exceedance":
+            lo = s[f"{name}_lo"].values
+            smallest = min(smallest, y[y > 0].min(), lo[lo > 0].min() if np.any(lo > 0) else np.inf)
+        for j in range(y.shape[1]):  # joined where positive (on the axis); zeros are not on the line
+            shown = np.where(y[:, j] >= bottom, y[:, j], np.nan)
+            if np.isfinite(shown).any():
+                assert _has_ydata(ax, shown), (name, j)
+        if name in ("probe_exceedance", "front_exceedance"):
+            assert np.any(y > 0) and np.any(y == 0), name  # the study has both at T_ig = 400 ... 700 K
+            n = s[name.split("_")[0] + "_n"].values.astype(float)
+            drawn = [ln for ln in ax.lines if ln.get_marker() == figures.CARET]
+            for j in range(y.shape[1]):
+                zero = y[:, j] == 0
+                if zero.any():
+                    want = z2 / (n[zero] + z2)
+                    assert any(_same(ln.get_ydata(), want) for ln in drawn), (name, j, want)
+                    carets += 1
+            for ln in drawn:  # carets only at empty estimates
+                assert np.all(np.isin(np.round(ln.get_ydata(), 12), np.round(z2 / (n + z2), 12))), name
+    assert carets >= 2
+    for ax in panels.values():  # a decade below the smallest positive estimate or lower bound, whatever it is
+        assert smallest / 100 < ax.get_ylim()[0] <= smallest / 10, (ax.get_ylim(), smallest)
+    assert "downward caret" in caption
     plt.close(fig)
 
 
@@ -203,7 +258,7 @@ def test_degenerate_single_sigma(loaded, tmp_path, capsys):
     p = _degenerate(prods[0], front=False, example=False)
     summary, paths = _write(tmp_path, [p], _degenerate(s.isel(sigma=[0])))
     out = tmp_path / "figs"
-    assert figures.make_figures(st.cfg, summary, paths, out) == 0
+    figures.make_figures(st.cfg, summary, paths, out)
     check_outputs(out)
     assert "Traceback" not in capsys.readouterr().err
 
@@ -214,21 +269,87 @@ def test_missing_front_and_mixed_degeneracy(loaded, tmp_path):
     ps = [_degenerate(prods[0], front=False), prods[1].drop_vars([v for v in prods[1].data_vars if v.startswith("front_")])]
     summary, paths = _write(tmp_path, ps, s.drop_vars([v for v in s.data_vars if v.startswith("front_")]))
     out = tmp_path / "figs"
-    assert figures.make_figures(st.cfg, summary, paths, out) == 0
+    figures.make_figures(st.cfg, summary, paths, out)
     check_outputs(out)
 
 
+def _figures_cli(cfg, tmp_path, summary, products, out):
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text(cfg.to_yaml())
+    return main(["figures", str(cfg_file), "--out-dir", str(out), "--summary", str(summary), *map(str, products)])
+
+
 def test_unreadable_inputs(study, tmp_path, capsys):
+    """The library raises InputError (bad input); the CLI prints one line and exits 2; nothing is written."""
     cfg, summary, products = study
     bad = tmp_path / "bad.nc"
     bad.write_text("not a netcdf file")
     out = tmp_path / "figs"
-    assert figures.make_figures(cfg, summary, [str(bad)], out) == 2
+    with pytest.raises(figures.InputError, match="cannot read as NetCDF"):
+        figures.make_figures(cfg, summary, [str(bad)], out)
+    capsys.readouterr()
+    assert _figures_cli(cfg, tmp_path, summary, [bad], out) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error:")
-    assert figures.make_figures(cfg, str(bad), products, out) == 2
+    assert len(err) == 1 and err[0].startswith("error:") and "bad.nc: cannot read as NetCDF" in err[0]
+    assert _figures_cli(cfg, tmp_path, bad, products, out) == 2
     # a NetCDF file that is not a product
     other = tmp_path / "other.nc"
     xr.Dataset({"a": ("q", np.arange(3.0))}).to_netcdf(other)
-    assert figures.make_figures(cfg, summary, [str(other)], out) == 2
-    assert not (out / "captions.txt").exists()
+    capsys.readouterr()
+    assert _figures_cli(cfg, tmp_path, summary, [other], out) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"error: {other}: not a hotspots product (no sigma coordinate)"]
+    assert not out.exists()
+
+
+def test_a_failing_figure_is_exit_1_and_the_others_are_drawn(study, tmp_path, capsys, monkeypatch):
+    """A figure that raises: the library draws a placeholder and the other figures, writes the captions, then
+    raises IncompleteOutput; the CLI prints the error line and its traceback and exits 1."""
+    cfg, summary, products = study
+
+    def boom(st, path):
+        raise RuntimeError("boom")
+
+    makers = tuple((name, boom if name == "fig6_probe.png" else maker) for name, maker in figures._MAKERS)
+    monkeypatch.setattr(figures, "_MAKERS", makers)
+    out = tmp_path / "figs"
+    assert _figures_cli(cfg, tmp_path, summary, products, out) == 1
+    err = capsys.readouterr().err
+    assert "error: fig6_probe.png: RuntimeError: boom" in err.splitlines() and "Traceback" in err
+    for name in FIGURES:
+        assert (out / name).read_bytes()[:8] == PNG_SIGNATURE, name
+    caps = (out / "captions.txt").read_text(encoding="utf-8")
+    assert "fig6_probe.png: fig6_probe.png: not drawn (RuntimeError: boom)" in caps
+
+
+def test_provenance_in_every_file_and_in_the_figure_footer(study, loaded, tmp_path):
+    """The chunk, product and summary files the verbs wrote carry the commit of this checkout (git rev-parse
+    HEAD, when the tests run inside one), the library versions and the CPU; the figure footers say the same."""
+    import importlib.metadata
+    import subprocess
+
+    from pipeline.perf.machine import cpu_model
+    from pipeline.provenance import provenance_line
+
+    cfg, summary, products = study
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True)
+    files = [summary, *products, *sorted(Path(summary).parent.glob("chunk_*.nc"))]
+    assert len(files) >= 5
+    for f in files:
+        a = xr.open_dataset(f).attrs
+        if head.returncode == 0:
+            assert a["code_commit"] == head.stdout.strip(), f
+            assert a["code_tree"] in ("clean", "modified"), f
+        else:
+            assert a["code_commit"] == "unknown"
+        versions = a["software_versions"]
+        for lib in ("numpy", "numba", "xarray", "netCDF4", "snakemake"):
+            assert f"{lib} {importlib.metadata.version(lib)}" in versions, (f, lib)
+        assert a["host_cpu"] == cpu_model()
+    st = loaded[0]
+    fig, _ = _draw(figures.fig4_means, st, tmp_path)
+    text = " ".join(t.get_text().replace("\n", " ") for t in fig.texts)
+    assert f"code {xr.open_dataset(summary).attrs['code_commit']} (" in text
+    assert f"numba {importlib.metadata.version('numba')}" in text and f"CPU {cpu_model()}" in text
+    assert provenance_line(xr.open_dataset(summary).attrs) in st.footer
+    plt.close(fig)

@@ -178,9 +178,9 @@ def _figure(ncols, width=5.6, height=4.4):
     return fig, list(axes[0])
 
 
-def _finish(fig, st: Study, what: str, path: Path):
+def _finish(fig, st: Study, what: str, path: Path, top=0.94):
     fig.suptitle(f"{what} — {st.label}", fontsize=12)
-    draw_footer(fig, st.footer, top=0.94)
+    draw_footer(fig, st.footer, top=top)
     fig.savefig(path, dpi=110)
 
 
@@ -505,7 +505,11 @@ def fig5_fields(st: Study, path: Path) -> tuple[plt.Figure, str]:
 
 
 def fig6_probe(st: Study, path: Path) -> tuple[plt.Figure, str]:
-    fig, (ax_c, ax_p) = _figure(2, width=6.6)
+    fig = plt.figure(figsize=(16.0, 7.6))
+    grid = fig.add_gridspec(2, 3, width_ratios=(1.25, 1.0, 1.0))
+    ax_c = fig.add_subplot(grid[:, 0])
+    axes = [fig.add_subplot(grid[0, 1])]
+    axes += [fig.add_subplot(grid[r, c], sharex=axes[0], sharey=axes[0]) for r, c in ((0, 2), (1, 1), (1, 2))]
     # left: KDE CDFs at the probe
     drawn = False
     missing = []
@@ -544,79 +548,127 @@ def fig6_probe(st: Study, path: Path) -> tuple[plt.Figure, str]:
              title=f"KDE CDF of T_ps at the probe, {when} (dotted: T_ig)")
     ax_c.grid(alpha=0.3)
 
-    # right: P[T_ps > T_ig] vs CV_s
-    est = [
-        ("probe_exceedance", "o", "-", "fixed probe, empirical (Wilson 95 %)"),
-        ("front_exceedance", "s", "--", "front-following, empirical (Wilson 95 %)"),
-        ("pooled_exceedance", "^", ":", "pooled space-time fraction (bootstrap 95 %)"),
-        ("probe_kde_exceedance", "x", "none", "fixed probe, 1 − F_KDE(T_ig)"),
-    ]
-    data = {}
-    omitted = []
-    for name, _, _, what in est:
+    # right: P[T_ps > T_ig] vs CV_s, one panel per estimator (shared log axis), one colour per threshold
+    panels = _exceedance_panels(st)
+    floor = _exceedance_floor(panels)
+    offs = _offsets(st.cv, max(st.T_ig.size, 1))
+    any_empty = any_bad = drawn = False
+    omitted: dict = {}
+    for ax, (name, marker, ls, what, d) in zip(axes, panels):
+        if d is None:
+            _note(ax, f"not drawn: {name} is not in the inputs")
+        else:
+            y, lo, hi, empty, no_samples = d
+            for j in range(min(st.T_ig.size, y.shape[1])):
+                x = st.cv + offs[j]
+                col = st.t_colors[j]
+                yj = y[:, j]
+                pos = np.isfinite(yj) & (yj >= floor)  # drawn estimates (the KDE tail may fall below the axis)
+                line = np.where(pos, yj, np.nan)
+                if np.any(pos):
+                    ax.plot(x, line, color=col, ls=ls, lw=1.1, marker=marker, ms=5)
+                    drawn = True
+                if lo is not None and hi is not None and np.any(pos):
+                    lo_j = np.clip(np.where(np.isfinite(lo[:, j]), lo[:, j], yj), floor, None)
+                    hi_j = np.where(np.isfinite(hi[:, j]), hi[:, j], yj)
+                    ax.vlines(x[pos], lo_j[pos], hi_j[pos], color=col, lw=1.0, alpha=0.8)
+                ej = empty[:, j] & np.isfinite(hi[:, j]) & (hi[:, j] > 0) if hi is not None else empty[:, j] & False
+                if np.any(ej):  # 0 of n: a one-sided bound, the Wilson 95 % upper bound
+                    ax.plot(x[ej], hi[ej, j], ls="none", marker=CARET, ms=7, color=col, mfc=col)
+                    any_empty = drawn = True
+                if name == "pooled_exceedance":
+                    any_bad = _mark_unreliable(ax, st, name, x, line, None, j) or any_bad
+                zero = empty[:, j] & ~ej
+                below = np.isfinite(yj) & (yj > 0) & (yj < floor)
+                for mask, why in ((zero, "0 (no upper bound)"), (below, f"below {floor:.0e}")):
+                    for i in np.flatnonzero(mask):
+                        omitted.setdefault((f"σ = {st.sigma[i]:g}", why), []).append(f"{st.T_ig[j]:g}")
+            for i in np.flatnonzero(no_samples):
+                omitted.setdefault((f"σ = {st.sigma[i]:g}", "no samples"), [])
+        notes = [f"{sig}: {why}" + (f" at T_ig = {'/'.join(Ts)} K" if Ts else "") for (sig, why), Ts in omitted.items()]
+        omitted.clear()
+        if notes:
+            _note(ax, "not drawn: " + "\n".join(notes), y=0.1)
+        ax.set_yscale("log")
+        ax.set_ylim(floor, 1.5)
+        _single_sigma_xlim(ax, st)
+        ax.set_title(what, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    for ax in axes[2:]:
+        ax.set_xlabel("CV_s = σ / mean α_s [-]")
+    for ax in axes[::2]:
+        ax.set_ylabel("P[T_ps > T_ig] [-]")
+    handles = [Line2D([], [], color=st.t_colors[j], lw=2, marker="o", ms=4, label=f"T_ig = {T:g} K")
+               for j, T in enumerate(st.T_ig)]
+    handles.append(Line2D([], [], color="0.3", lw=1, label="estimate, 95 % interval (bar)"))
+    if any_empty:
+        handles.append(Line2D([], [], color="0.3", ls="none", marker=CARET, ms=7,
+                              label="0 of n above: P below the caret (Wilson 95 % upper bound)"))
+    if any_bad:
+        handles.append(Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec="red", label=UNRELIABLE))
+    fig.legend(handles=handles, fontsize=7.5, loc="upper center", bbox_to_anchor=(0.64, 0.94), ncol=len(handles),
+               frameon=False, title="P[T_ps > T_ig] vs CV_s (thresholds offset in CV_s for legibility)",
+               title_fontsize=8)
+    if not drawn:
+        _note(axes[0], "no samples: no exceedance estimates in the inputs", y=0.5)
+    _finish(fig, st, "Fig. 6: pore-surface temperature at the probe and exceedance", path, top=0.88)
+    return fig, ("Fig. 6: KDE CDF of T_ps at the probe (x_h, t_h) per sigma (fixed point solid, front-following dashed, "
+            "T_ig dotted), and P[T_ps > T_ig] vs CV_s, one panel per estimator and one colour per T_ig: probe and "
+            "front-following empirical fractions with Wilson 95 % intervals, pooled space-time fraction with "
+            "bootstrap interval, probe 1 - F_KDE (log scale; an estimate of 0 of n is a downward caret at its "
+            "Wilson 95 % upper bound)")
+
+
+#: the marker of a one-sided bound (an estimate 0 of n drawn at its upper bound)
+CARET = 7  # matplotlib CARETDOWN
+#: (product variable, marker, line style, panel title) of the four estimators of Fig. 6
+EXCEEDANCE_ESTIMATORS = (
+    ("probe_exceedance", "o", "-", "fixed probe: empirical fraction (Wilson 95 %)"),
+    ("front_exceedance", "s", "--", "front-following probe: empirical fraction (Wilson 95 %)"),
+    ("pooled_exceedance", "^", ":", "pooled space-time fraction (bootstrap 95 %)"),
+    ("probe_kde_exceedance", "D", "-.", "fixed probe: 1 − F_KDE(T_ig) (no interval)"),
+)
+
+
+def _exceedance_panels(st: Study):
+    """Per estimator of :data:`EXCEEDANCE_ESTIMATORS`: (name, marker, ls, title, data or None), data =
+    (y, lo, hi, empty, no_samples) over (sigma, T_ig): the estimate (NaN where the probe has no samples), its
+    interval (or None), where it is 0 (for the empirical fractions: 0 of n > 0 samples above), and the sigma
+    without samples."""
+    out = []
+    for name, marker, ls, what in EXCEEDANCE_ESTIMATORS:
         d = st.across(name)
         if d is None or "T_ig" not in d.dims:
+            out.append((name, marker, ls, what, None))
             continue
-        d = d.transpose("sigma", "T_ig")
-        lo = st.across(f"{name}_lo")
-        hi = st.across(f"{name}_hi")
-        y = d.values.astype(float)
+        y = d.transpose("sigma", "T_ig").values.astype(float)
+        lo, hi = (st.across(f"{name}{s}") for s in ("_lo", "_hi"))
         lo = None if lo is None else lo.transpose("sigma", "T_ig").values.astype(float)
         hi = None if hi is None else hi.transpose("sigma", "T_ig").values.astype(float)
         n = st.across(name.split("_")[0] + "_n") if name != "pooled_exceedance" else None
-        if n is not None:  # a probe without samples reports 0/max(n, 1): no estimate, not a zero
-            empty = np.asarray(n.values).reshape(-1) == 0
-            y[empty] = np.nan
-            if np.any(empty) and name != "probe_kde_exceedance":
-                omitted.append(f"{what.split(',')[0]}: no samples at σ = "
-                               + ", ".join(f"{s:g}" for s in st.sigma[empty]) + " (not drawn)")
-        data[name] = (y, lo, hi)
-    # The floor follows the empirical and pooled estimates and their lower bounds (not the KDE tails,
-    # which are not resolved far below them, nor the upper bounds).
-    floor = max(_log_floor([a for name, (y, lo, _) in data.items() if name != "probe_kde_exceedance"
-                            for a in (y, lo)]), 1e-9)
-    n_T = st.T_ig.size
-    offs = _offsets(st.cv, len(data) * max(n_T, 1))
-    any_low = False
-    any_bad = False
-    drawn = False
-    q = 0
-    for name, marker, ls, _ in est:
-        if name not in data:
+        no_samples = np.zeros(st.n, bool) if n is None else np.asarray(n.values).reshape(-1) == 0
+        y[no_samples] = np.nan  # a probe without samples reports 0/max(n, 1): no estimate, not a zero
+        empty = np.isfinite(y) & (y == 0)
+        out.append((name, marker, ls, what, (y, lo, hi, empty, no_samples)))
+    return out
+
+
+def _exceedance_floor(panels) -> float:
+    """The bottom of Fig. 6's exceedance axis: a decade below the smallest positive value drawn from the
+    empirical and pooled estimates (estimates, lower bounds, upper bounds of empty estimates); the KDE tails,
+    which are not resolved far below them, do not lower it.  1e-3 when nothing is positive."""
+    vals = []
+    for name, _, _, _, d in panels:
+        if d is None or name == "probe_kde_exceedance":
             continue
-        y, lo, hi = data[name]
-        for j in range(min(n_T, y.shape[1])):
-            ok, low = _errorbar_log(ax_p, st.cv + offs[q], y[:, j], None if lo is None else lo[:, j],
-                                    None if hi is None else hi[:, j], floor, st.t_colors[j], marker, ls)
-            if name == "pooled_exceedance":
-                any_bad = _mark_unreliable(ax_p, st, name, st.cv + offs[q], y[:, j], floor, j) or any_bad
-            q += 1
-            any_low = any_low or low
-            drawn = drawn or ok
-    ax_p.set_yscale("log")
-    ax_p.set_ylim(floor / 2, 1.5)
-    _single_sigma_xlim(ax_p, st)
-    handles = [Line2D([], [], color=st.t_colors[j], lw=3, label=f"T_ig = {T:g} K") for j, T in enumerate(st.T_ig)]
-    handles += [Line2D([], [], color="0.3", marker=m, ls=ls, label=lab) for name, m, ls, lab in est if name in data]
-    if any_low:
-        handles.append(Line2D([], [], color="0.3", marker="o", mfc="white", ls="none",
-                              label=f"hollow: estimate 0 (or below {floor:.0e}),\ndrawn at that floor"))
-    if any_bad:
-        handles.append(Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec="red", label=UNRELIABLE))
-    ax_p.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9,
-                title="symbols offset in CV_s\nfor legibility", title_fontsize=7)
-    if not drawn:
-        omitted.insert(0, "no samples: no exceedance estimates in the inputs")
-    if omitted:
-        _note(ax_p, "\n".join(omitted), y=0.5 if not drawn else 0.85)
-    ax_p.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="P[T_ps > T_ig] [-]",
-             title="exceedance probability vs CV_s")
-    ax_p.grid(alpha=0.3, which="both")
-    _finish(fig, st, "Fig. 6: pore-surface temperature at the probe and exceedance", path)
-    return fig, ("Fig. 6: KDE CDF of T_ps at the probe (x_h, t_h) per sigma (fixed point solid, front-following dashed, "
-            "T_ig dotted), and P[T_ps > T_ig] vs CV_s per T_ig: probe and front-following empirical fractions "
-            "with Wilson 95 % intervals, probe 1 - F_KDE, pooled space-time fraction with bootstrap interval "
-            "(log scale; zeros hollow at a floor)")
+        y, lo, hi, empty, _ = d
+        vals.append(y)
+        if lo is not None:
+            vals.append(lo)
+        if hi is not None:
+            vals.append(np.where(empty, hi, np.nan))
+    floor = _log_floor(vals)
+    return 1e-3 if floor == 1e-6 and not any(np.any(np.isfinite(v) & (v > 0)) for v in vals) else floor
 
 
 def fig7_residence(st: Study, path: Path) -> tuple[plt.Figure, str]:
