@@ -1,9 +1,10 @@
-"""Every NetCDF product passes the CF checker (IOOS compliance-checker, CF 1.10) without errors.
+"""Every NetCDF product passes the CF checker (IOOS compliance-checker, CF 1.10) without any finding.
 
 The checker runs offline: it ships its copy of the CF standard-name table.  A chunk file as run-chunk writes
 it (netcdf.write_variables), a per-sigma product and the summary of a small run of the quick study, and a
 deterministic run, are checked (one file of each schema: the checker takes seconds per chunk file and
-minutes per product on a loaded machine); the test fails on any high-priority (error) finding.
+minutes per product on a loaded machine); the test fails on any finding of any priority (high, medium, low):
+e.g. a cell_methods naming an axis that was reduced away without a scalar coordinate of that name (CF 7.3).
 """
 import json
 from pathlib import Path
@@ -23,14 +24,15 @@ checker = pytest.importorskip("compliance_checker.runner")
 SETS = ["monte_carlo.realizations=8", "monte_carlo.chunk_size=8", "time.output_interval=2.0e-6"]
 
 
-def _errors(path, tmp_path):
+def _findings(path, tmp_path):
     from compliance_checker.runner import ComplianceChecker
 
     report = tmp_path / (path.name + ".json")
     ComplianceChecker.run_checker(str(path), ["cf:1.10"], 0, "normal", output_filename=str(report),
                                   output_format="json")
     r = json.loads(report.read_text())["cf:1.10"]
-    return [m for p in r.get("high_priorities", []) for m in p["msgs"]]
+    return [f"{level}: {m}" for level in ("high_priorities", "medium_priorities", "low_priorities")
+            for p in r.get(level, []) for m in p["msgs"]]
 
 
 @pytest.fixture(scope="module")
@@ -63,11 +65,11 @@ def netcdf_files(tmp_path_factory):
     return files + [summary, det, physical, audited_chunk, audited]
 
 
-def test_products_have_no_cf_errors(netcdf_files, tmp_path):
+def test_products_have_no_cf_findings(netcdf_files, tmp_path):
     from compliance_checker.runner import CheckSuite
 
     CheckSuite().load_all_available_checkers()
-    found = {f.name: _errors(f, tmp_path) for f in netcdf_files}
+    found = {f.name: _findings(f, tmp_path) for f in netcdf_files}
     assert not any(found.values()), found
 
 
@@ -88,3 +90,21 @@ def test_every_output_names_its_bed(netcdf_files):
             else:
                 assert a["bed_depends_on_grid"] == 1 and "depends on grid.cells" in a["porosity_bed"]
                 assert a["grain_size"].startswith("none") and a["correlation_length"].startswith("none")
+
+
+def test_reduced_axes_are_scalar_coordinates_of_the_variables_that_name_them(netcdf_files):
+    """CF 7.3: "time: sum" in a chunk names a scalar coordinate time spanning the output times 0 ... t_end, and
+    "realization: mean" in a product one spanning the realizations used; frame variables, which keep their t
+    dimension, do not name the scalar time."""
+    import netCDF4
+
+    by_name = {f.name: f for f in netcdf_files}
+    with netCDF4.Dataset(by_name["chunk_s1.nc"]) as nc:
+        t = nc["t"][:]
+        assert nc["time"].ndim == 0 and float(nc["time"][...]) == 0.5 * (t[0] + t[-1])
+        assert "time" in nc["time_above"].coordinates.split() and "time" not in nc["T_ps"].coordinates.split()
+    with netCDF4.Dataset(by_name["sigma_1.nc"]) as nc:
+        used = nc["realization_ok"][:]
+        assert float(nc["realization"][...]) == 0.5 * (used.min() + used.max())
+        assert {"realization", "time"} <= set(nc["rate_time_integral"].coordinates.split())
+        assert "time" not in nc["mean_T_ps"].coordinates.split()

@@ -114,7 +114,7 @@ def _exceedance_panels(fig):
         for start, name in titles.items():
             if ax.get_title().startswith(start):
                 out[name] = ax
-    assert set(out) == set(titles), [ax.get_title() for ax in fig.axes]
+    assert set(out) == set(titles.values()), [ax.get_title() for ax in fig.axes]
     return out
 
 

@@ -5,6 +5,7 @@ that every verb uses.  Reason to change: the output contract.
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 import time as _time
 from pathlib import Path
@@ -218,6 +219,60 @@ def dissipation_budget_flag(audit, old):
 
 
 
+#: The axes a statistic may be taken over that are no dimension of its variable (``cell_methods: "time: sum"``,
+#: ``"realization: mean"``).  CF 7.3 names such an axis by a scalar coordinate variable; the writers add it
+#: (:func:`reduced_axes`: the midpoint of the axis' extent, the extent in its ``comment``) to the files whose
+#: variables name it, and list it in the ``coordinates`` of those variables only.  (No bounds variable: the CF
+#: checker refuses one-dimensional bounds of a scalar coordinate.)
+REDUCED_AXES = {
+    "time": {"units": "s", "long_name": "time interval the statistic is taken over (midpoint)"},
+    "realization": {"units": "1", "standard_name": "realization",
+                    "long_name": "Monte Carlo realizations the statistic is taken over (midpoint of the first and "
+                                 "last realization index)"},
+}
+_EXTENT_COMMENT = {"time": "every time step from t = {0:.9g} s to {1:.9g} s",
+                   "realization": "realizations {0:.0f} to {1:.0f}; failed realizations are excluded"}
+_CELL_METHOD_NAME = re.compile(r"(\w+):")
+
+
+def _named_axes(attrs, dims) -> list[str]:
+    """The REDUCED_AXES a variable's cell_methods names that are not among its dimensions."""
+    names = _CELL_METHOD_NAME.findall(str(attrs.get("cell_methods", "")))
+    return [n for n in dict.fromkeys(names) if n in REDUCED_AXES and n not in dims]
+
+
+def _extent(name, get):
+    """(first, last) of the reduced axis ``name`` in a file, from its variables (``get(var)``: values or None):
+    time from the output times ``t`` (0 ... t_end), realization from the realizations used (``realization_ok``)
+    or, across sigma, from the realizations run (``n_realizations``); None when the file cannot tell."""
+    if name == "time":
+        t = get("t")
+        return (float(t[0]), float(t[-1])) if t is not None and np.size(t) else None
+    used = get("realization_ok")
+    if used is not None and np.size(used):
+        return float(np.min(used)), float(np.max(used))
+    n = get("n_realizations")
+    if n is not None and np.size(n) and np.max(n) > 0:
+        return 0.0, float(np.max(n) - 1)
+    return None
+
+
+def reduced_axes(specs: dict) -> tuple[dict, dict]:
+    """(scalar coordinates to add, {variable: the reduced axes its ``coordinates`` names}) of a file whose
+    variables are ``specs`` {name: (dims, values, attrs)} (CF 7.3: each axis a scalar coordinate at the midpoint of
+    its extent).  Axes without an extent in the file are left out."""
+    named = {n: _named_axes(a, d) for n, (d, _, a) in specs.items()}
+    wanted = dict.fromkeys(x for axes in named.values() for x in axes)
+    add = {}
+    for name in wanted:
+        ext = _extent(name, lambda v: np.asarray(specs[v][1]) if v in specs else None)
+        if ext is None:
+            continue
+        add[name] = ((), np.float64(0.5 * (ext[0] + ext[1])),
+                     {**REDUCED_AXES[name], "comment": _EXTENT_COMMENT[name].format(*ext)})
+    return add, {n: [x for x in axes if x in add] for n, axes in named.items()}
+
+
 def _encoding(name, dims, kind, sizes, dtype, compress) -> dict:
     """How a data variable is stored: ``dtype`` for the sampled float fields (float64 for EXACT_VARS and
     1-D floats), zlib + shuffle (``compress``), float chunks of one realization."""
@@ -254,6 +309,7 @@ def write_netcdf(ds: xr.Dataset, path, dtype="float32", compress=True) -> None:
     Float fields are stored as ``dtype`` with zlib + shuffle (``compress``), chunked by whole realizations
     (``_encoding``).  A process killed at any point leaves nothing under ``path``.
     """
+    ds = _with_reduced_axes(ds)
     enc = {name: _encoding(name, var.dims, var.dtype.kind, ds.sizes, dtype, compress)
            for name, var in ds.data_vars.items()}
     for name in ds.coords:  # CF 2.5.1: coordinate variables carry no _FillValue
@@ -266,6 +322,36 @@ def write_netcdf(ds: xr.Dataset, path, dtype="float32", compress=True) -> None:
     _write_atomic(path, names, write)
 
 
+def _with_reduced_axes(ds: xr.Dataset) -> xr.Dataset:
+    """``ds`` with the scalar coordinates of :func:`reduced_axes` (those it carries already, e.g. from the
+    files it was made of, are made again from its own variables), each listed in the ``coordinates`` of the
+    variables whose cell_methods name it and of no other."""
+    ds = ds.drop_vars([n for n in REDUCED_AXES if n in ds.variables and ds[n].ndim == 0])
+    specs = {n: (v.dims, v.values if n in ("t", "realization_ok", "n_realizations") else None, v.attrs)
+             for n, v in ds.variables.items()}
+    add, named = reduced_axes(specs)
+    if not add:
+        return ds
+    import xarray as xr
+
+    ds = ds.copy()
+    for n, (dims, values, attrs) in add.items():
+        ds = ds.assign_coords({n: xr.Variable(dims, values, attrs)})
+    extra = [c for c in ds.coords if c not in ds.dims]
+    for n, var in ds.variables.items():  # xarray's rule (every coordinate on a subset of the dims) minus the axes
+        if n in extra or n in var.dims:  # xarray names no coordinates on coordinates
+            continue
+        keep = sorted(c for c in extra if set(ds[c].dims) <= set(var.dims)
+                      and (c not in REDUCED_AXES or c in named.get(n, ())))
+        var.attrs.pop("coordinates", None)
+        if keep:
+            var.encoding.pop("coordinates", None)
+            var.attrs["coordinates"] = " ".join(keep)
+        else:
+            var.encoding["coordinates"] = None  # xarray writes no coordinates attribute
+    return ds
+
+
 def _dims(dims) -> tuple:
     return (dims,) if isinstance(dims, str) else tuple(dims)
 
@@ -276,25 +362,33 @@ def write_variables(path, data, coords, attrs, dtype="float32", compress=True) -
     xarray Dataset and the dask.array it imports cost a chunk job more CPU time than its file; see
     docs/performance.md).  Written as xarray writes it: dimensions in order of first use, the data variables
     then the coordinates, floats with a NaN ``_FillValue`` stored in their dtype, coordinates without one, the
-    scalar coordinates named in every data variable's ``coordinates`` attribute; xarray reads back the
-    same Dataset, the same bits."""
+    scalar coordinates named in every data variable's ``coordinates`` attribute, and last the scalar
+    coordinates of the reduced axes (:func:`reduced_axes`), each named only by the variables whose
+    cell_methods name it; xarray reads back the same Dataset, the same bits."""
     import netCDF4
 
     specs = {n: (_dims(v[0]), np.asarray(v[1]), v[2]) for n, v in {**data, **coords}.items()}
+    add, named = reduced_axes(specs)
+    coords = {**coords, **{n: v for n, v in add.items() if not v[0]}}
+    specs.update({n: (_dims(v[0]), np.asarray(v[1]), v[2]) for n, v in add.items()})
     sizes = {}
     for dims, values, _ in specs.values():
         for d, n in zip(dims, values.shape):
             sizes.setdefault(d, n)
-    scalar_coords = " ".join(sorted(n for n in coords if not specs[n][0]))
+    plain = sorted(n for n in coords if not specs[n][0] and n not in REDUCED_AXES)
+
+    def coordinates_of(name):
+        return " ".join(sorted(plain + named.get(name, [])))
 
     def write(tmp, part):
         with netCDF4.Dataset(tmp, "w", format="NETCDF4") as nc:
             nc.setncatts(attrs)
-            used = {d for n in list(part) + list(coords) for d in specs[n][0]}
+            names = list(part) + list(coords)
+            used = {d for n in names for d in specs[n][0]}
             for d, n in sizes.items():
                 if d in used:
                     nc.createDimension(d, n)
-            for name in list(part) + list(coords):
+            for name in names:
                 dims, values, var_attrs = specs[name]
                 if name in coords:
                     kw, stored = {}, values.dtype
@@ -305,8 +399,8 @@ def write_variables(path, data, coords, attrs, dtype="float32", compress=True) -
                         kw["fill_value"] = stored.type(np.nan)
                 var = nc.createVariable(name, stored, dims, **kw)
                 var.setncatts(var_attrs)
-                if name not in coords and scalar_coords:
-                    var.setncattr("coordinates", scalar_coords)
+                if name not in coords and coordinates_of(name):
+                    var.setncattr("coordinates", coordinates_of(name))
                 var[...] = values.astype(stored, copy=False)
 
     _write_atomic(path, list(data), write)
