@@ -59,7 +59,7 @@ def test_chunk_file_without_xarray_is_the_file_xarray_writes(tmp_path, dtype, co
     assert a["T_ps"][0] == dtype and a["T_ps"][3]["zlib"] is compress and a["steps"][0] == "int64"
     with xr.open_dataset(tmp_path / "direct.nc") as da, xr.open_dataset(tmp_path / "xarray.nc") as db:
         xr.testing.assert_identical(da.load(), db.load())
-        assert set(da.coords) == {"x", "t", "T_ig", "realization", "sigma", "sigma_index"}
+        assert set(da.coords) == {"x", "t", "T_ig", "realization", "sigma", "sigma_index", "time"}  # time: CF 7.3
 
 
 def _run_chunk(out, *extra):
