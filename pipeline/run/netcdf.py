@@ -265,6 +265,8 @@ def reduced_axes(specs: dict) -> tuple[dict, dict]:
     wanted = dict.fromkeys(x for axes in named.values() for x in axes)
     add = {}
     for name in wanted:
+        if name in specs:  # the file has a variable of that name already (e.g. one realization's coordinate)
+            continue
         ext = _extent(name, lambda v: np.asarray(specs[v][1]) if v in specs else None)
         if ext is None:
             continue
@@ -326,7 +328,8 @@ def _with_reduced_axes(ds: xr.Dataset) -> xr.Dataset:
     """``ds`` with the scalar coordinates of :func:`reduced_axes` (those it carries already, e.g. from the
     files it was made of, are made again from its own variables), each listed in the ``coordinates`` of the
     variables whose cell_methods name it and of no other."""
-    ds = ds.drop_vars([n for n in REDUCED_AXES if n in ds.variables and ds[n].ndim == 0])
+    ds = ds.drop_vars([n for n, a in REDUCED_AXES.items() if n in ds.variables and ds[n].ndim == 0
+                       and ds[n].attrs.get("long_name") == a["long_name"]])  # made by this writer
     specs = {n: (v.dims, v.values if n in ("t", "realization_ok", "n_realizations") else None, v.attrs)
              for n, v in ds.variables.items()}
     add, named = reduced_axes(specs)
@@ -342,7 +345,7 @@ def _with_reduced_axes(ds: xr.Dataset) -> xr.Dataset:
         if n in extra or n in var.dims:  # xarray names no coordinates on coordinates
             continue
         keep = sorted(c for c in extra if set(ds[c].dims) <= set(var.dims)
-                      and (c not in REDUCED_AXES or c in named.get(n, ())))
+                      and (c not in add or c in named.get(n, ())))
         var.attrs.pop("coordinates", None)
         if keep:
             var.encoding.pop("coordinates", None)
@@ -375,7 +378,7 @@ def write_variables(path, data, coords, attrs, dtype="float32", compress=True) -
     for dims, values, _ in specs.values():
         for d, n in zip(dims, values.shape):
             sizes.setdefault(d, n)
-    plain = sorted(n for n in coords if not specs[n][0] and n not in REDUCED_AXES)
+    plain = sorted(n for n in coords if not specs[n][0] and n not in add)
 
     def coordinates_of(name):
         return " ".join(sorted(plain + named.get(name, [])))
