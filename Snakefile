@@ -2,7 +2,8 @@
 # Wiring only; every rule calls a `hotspots` verb.  Default study: configs/paper.yaml.
 #   snakemake --cores 2                                        # the paper study
 #   snakemake --cores 2 --configfile configs/quick.yaml        # another study
-#   snakemake rare --cores 2 --configfile configs/quick.yaml   # a target first: --configfile takes several files
+#   snakemake rare --cores 2 --configfile configs/quick.yaml   # a target with a study file: the target first
+#   (--configfile and --config take every word after them, so a target after them is read as a file)
 #   snakemake --cores 2 --config 'set=["grid.cells=400"]'      # dotted overrides, like `hotspots -s`
 #   snakemake --workflow-profile profiles/slurm                # on a SLURM cluster (README)
 #   snakemake sensitivity --cores 2                            # Sobol' indices (configs/sensitivity.yaml)
