@@ -87,6 +87,19 @@ def _imports(nodes, path: Path, root: Path) -> set[str]:
     return found
 
 
+#: {(path, root, bytes): the modules that file imports}: a Snakefile parse hashes every stage, and the stages share
+#: most modules; keyed by the bytes, so an edited file is parsed again
+_IMPORTS: dict[tuple[str, str, bytes], frozenset[str]] = {}
+
+
+def _module_imports(path: Path, root: Path) -> frozenset[str]:
+    data = path.read_bytes()
+    key = (str(path), str(root), data)
+    if key not in _IMPORTS:
+        _IMPORTS[key] = frozenset(_imports(ast.walk(ast.parse(data)), path, root))
+    return _IMPORTS[key]
+
+
 def _with_parents(names: set[str]) -> set[str]:
     out = set()
     for m in names:
@@ -107,7 +120,7 @@ def module_closure(names: set[str], root: Path = ROOT) -> set[str]:
         path = _module_file(m, root)
         if path is None:
             continue
-        new = _with_parents(_imports(ast.walk(ast.parse(path.read_text())), path, root)) - seen
+        new = _with_parents(_module_imports(path, root)) - seen
         todo.extend(sorted(new))
     return seen
 
@@ -144,7 +157,8 @@ def verb_code(verbs, root: Path = ROOT) -> tuple[list[str], set[str]]:
     nodes = list(top)
     for f in used:
         nodes.extend(ast.walk(functions[f]))
-    sources = [ast.get_source_segment(text, functions[f]) for f in sorted(used)]
+    lines = text.splitlines(keepends=True)
+    sources = ["".join(lines[functions[f].lineno - 1:functions[f].end_lineno]) for f in sorted(used)]
     return sources, module_closure(_imports(nodes, path, root) | {"pipeline"}, root)
 
 
