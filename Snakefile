@@ -52,9 +52,11 @@ rule stage_file:
         sdir=r".+",
         stage=r"[a-z_]+",
         digest=r"[0-9a-f]+",
+    log:
+        "{sdir}/logs/stage_{stage}-{digest}.log",
     localrule: True
     shell:
-        "hotspots stage-file -o {output}"
+        "hotspots stage-file -o {output} 2> {log}"
 
 
 include: "rules/study.smk"

@@ -350,8 +350,11 @@ def _bench(args):
 def _stage_file(args):
     from .workflow import WORKFLOW_ENV, write_stage_file
 
-    _check_output(args.output)
-    for path in write_stage_file(args.output, os.environ.get(WORKFLOW_ENV)):
+    try:  # checked before anything is written (no folder is made for a refused name)
+        written = write_stage_file(args.output, os.environ.get(WORKFLOW_ENV))
+    except OSError as e:
+        raise BadInput(f"{args.output}: cannot write: {e.strerror or e}") from None
+    for path in written:
         _progress(f"wrote {path}")
     return 0
 

@@ -232,3 +232,38 @@ def test_config_block_merges_into_a_study_file(tmp_path):
     raw, _ = merged_config(quick)
     cfg = config_from_dict(raw, ["analysis.probe.t=1e-5"])
     assert cfg.time.output_interval == load_config(ROOT / "configs" / "quick.yaml").time.output_interval
+
+
+def test_stage_file_verb_writes_the_planned_file_and_refuses_a_stale_name(tmp_path, monkeypatch, capsys):
+    """`hotspots stage-file` (the stage_file rule): outside a workflow, or when the name's digest is not the one the
+    plan gives now, exit 2 with one line and nothing written; with the planned name, the file whose header carries
+    the full digest, the resolved config.yaml beside it, and the stage's older files removed."""
+    from pipeline.cli import main
+    from pipeline.config import yaml_load
+    from pipeline.workflow import (DEFAULT_CONVERGENCE, DEFAULT_STUDY, WORKFLOW_ENV, Plan, resolved_config,
+                                   stage_digest, workflow_payload)
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv(WORKFLOW_ENV, raising=False)
+    smk_config = yaml_load((ROOT / "configs" / "quick.yaml").read_text())
+    stale = "results/quick/stages/reduce-0123456789abcdef.yaml"
+    assert main(["stage-file", "-o", stale]) == 2
+    assert capsys.readouterr().err.strip().startswith("error:") and not (tmp_path / "results").exists()
+
+    monkeypatch.setenv(WORKFLOW_ENV, workflow_payload(smk_config, DEFAULT_STUDY, DEFAULT_CONVERGENCE))
+    assert main(["stage-file", "-o", stale]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "changed after the workflow was planned" in err[0]
+    assert not (tmp_path / stale).exists()
+
+    cfg = resolved_config(smk_config)
+    planned = Plan(cfg).stage("results/quick", "reduce")
+    (tmp_path / stale).parent.mkdir(parents=True)
+    (tmp_path / stale).write_text("an older stage file\n")
+    assert main(["stage-file", "-o", planned]) == 0
+    text = (tmp_path / planned).read_text()
+    assert text.splitlines()[0].endswith(stage_digest(cfg, "reduce"))
+    assert planned.endswith(f"-{stage_digest(cfg, 'reduce')[:16]}.yaml")
+    assert load_config(tmp_path / planned) == cfg
+    assert load_config(tmp_path / "results" / "quick" / "config.yaml") == cfg
+    assert not (tmp_path / stale).exists()
