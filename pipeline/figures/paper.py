@@ -606,7 +606,8 @@ def fig6_probe(st: Study, path: Path) -> tuple[plt.Figure, str]:
                               label="0 of n above: P below the caret (Wilson 95 % upper bound)"))
     if any_bad:
         handles.append(Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec="red", label=UNRELIABLE))
-    fig.legend(handles=handles, fontsize=7.5, loc="upper center", bbox_to_anchor=(0.64, 0.94), ncol=len(handles),
+    fig.legend(handles=handles, fontsize=7.5, loc="upper center", bbox_to_anchor=(0.64, 0.94),
+               ncol=(len(handles) + 1) // 2,  # two rows: one row ran past the figure's right edge
                frameon=False, title="P[T_ps > T_ig] vs CV_s (thresholds offset in CV_s for legibility)",
                title_fontsize=8)
     if not drawn:
