@@ -309,6 +309,13 @@ def _values_per_sigma(cfg) -> float:
     return float(nf * _frames(cfg) * cfg.grid.cells * realizations)
 
 
+#: Python with xarray, dask, scipy and matplotlib loaded: the base of the jobs that read products (peak RSS of
+#: the paper study's jobs: reduce of one sigma 457 MiB, figures 325 MiB, summarize 188 MiB; docs/performance.md)
+READER_BASE_BYTES = 320 * 2**20
+#: the memory limit of a reading job is this many times its estimate (a limit, not a prediction)
+READER_MEM_MARGIN = 1.25
+
+
 def reduce_job(cfg) -> tuple[int, int]:
     """(mem_mb, queue minutes) of ``hotspots reduce`` for one sigma: it reads every saved value of the sigma's
     chunks once, ``products.ensemble.BLOCK_REALIZATIONS`` realizations at a time (three float64 copies of a
@@ -318,10 +325,10 @@ def reduce_job(cfg) -> tuple[int, int]:
     values = _values_per_sigma(cfg)
     realizations = cfg.monte_carlo.realizations if cfg.porosity is not None else 1
     block = values / max(realizations, 1) * min(BLOCK_REALIZATIONS, realizations)
-    mem = BASE_BYTES + 3 * 8.0 * block + PRODUCT_XT_VARS * 8.0 * cfg.grid.cells * _frames(cfg)
+    mem = READER_BASE_BYTES + 3 * 8.0 * block + PRODUCT_XT_VARS * 8.0 * cfg.grid.cells * _frames(cfg)
     fig = machine_figures(cfg.model.flow)
     cpu = fig.job_fixed_cpu_s + 1e-9 * fig.output_ns_per_value * values
-    return int(mem / 2**20) + 1, queue_minutes(cpu)
+    return int(READER_MEM_MARGIN * mem / 2**20) + 1, queue_minutes(cpu)
 
 
 def products_job(cfg) -> tuple[int, int]:
@@ -331,4 +338,4 @@ def products_job(cfg) -> tuple[int, int]:
     values = n_sigma * PRODUCT_XT_VARS * cfg.grid.cells * _frames(cfg)
     fig = machine_figures(cfg.model.flow)
     cpu = fig.job_fixed_cpu_s + 1e-9 * fig.output_ns_per_value * values
-    return int((BASE_BYTES + 2 * 8.0 * values) / 2**20) + 1, queue_minutes(cpu)
+    return int(READER_MEM_MARGIN * (READER_BASE_BYTES + 2 * 8.0 * values) / 2**20) + 1, queue_minutes(cpu)
