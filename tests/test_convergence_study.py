@@ -214,3 +214,23 @@ def test_monte_carlo_part_alone_on_physical_beds(tmp_path):
     P = ds.P_peak.sel(quantity="bed_peak", flow="finite_rate", sigma=0.02).values
     np.testing.assert_allclose(P, [(g[i][:, None] > ds.T_ig.values).mean(axis=0) for i in range(3)], rtol=1e-6)
     assert (ds.P_peak_lo <= ds.P_peak + 1e-6).all() and (ds.P_peak <= ds.P_peak_hi + 1e-6).all()
+
+
+def test_monte_carlo_part_applies_the_failure_rule(tmp_path, monkeypatch):
+    """physics.md 6.7 in the convergence study: a failed realization (injected, tests/faults.py) is left out of
+    the estimates and counted; more failures than monte_carlo.max_failed_fraction raise NumericalFailure."""
+    from faults import INJECT_ENV
+
+    from pipeline.errors import NumericalFailure
+    from pipeline.studies.convergence import load_study, mc_row
+
+    (tmp_path / "c.yaml").write_text(TINY)
+    monkeypatch.setenv(INJECT_ENV, "0:3")
+    cfg, _ = load_study(tmp_path / "c.yaml", ["monte_carlo.max_failed_fraction=0.2"])
+    row = mc_row(cfg, 32, "kapila", 0.02, 8)
+    assert row["n_failed"] == 1 and row["n_ok"] == 7
+    assert np.isnan(row["front_peak"][3]) and np.isnan(row["bed_peak"][3])
+    assert np.isfinite(row["bed_peak"][[0, 1, 2, 4, 5, 6, 7]]).all()
+    cfg, _ = load_study(tmp_path / "c.yaml", ["monte_carlo.max_failed_fraction=0.1"])  # 1 of 8 > 0.1
+    with pytest.raises(NumericalFailure, match="1 of 8 realizations failed in the convergence study"):
+        mc_row(cfg, 32, "kapila", 0.02, 8)

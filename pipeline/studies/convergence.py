@@ -225,10 +225,11 @@ def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
     ahead of the front above that level do not move it), with a Wilson 95 % interval. Bed peak: the maximum
     over the bed of the exact T_ps_max accumulator (bed material, every step). Pooled: the products' pooled
     exceedance (:func:`pipeline.products.blocks.pooled_exceedance`, physics.md 6.4), mean over realizations
-    with a bootstrap 95 % interval. Failed realizations are left out of every estimate and counted
-    (physics.md 6.7). ``front_peak`` and ``bed_peak`` (realizations,) are NaN for a failed realization (and
+    with a bootstrap 95 % interval. Failed realizations are left out of every estimate and counted, and
+    more than ``monte_carlo.max_failed_fraction`` of them raise NumericalFailure (physics.md 6.7). ``front_peak`` and ``bed_peak`` (realizations,) are NaN for a failed realization (and
     front_peak where no front is found).
     """
+    from ..errors import check_failed_fraction
     from ..products import stats
     from ..products.blocks import pooled_exceedance
     from ..products.front import first_bed_cell, front_levels, front_peak, window_half_cells
@@ -243,8 +244,9 @@ def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
             raise ValueError(f"convergence.mc_cells: {cells} is not a multiple of grid.cells = {cfg.grid.cells}")
         base = mc_config(cfg, cfg.grid.cells, flow, sigma, realizations)
         alpha0 = np.repeat(sample_fields(base, 0, range(realizations))[0], cells // cfg.grid.cells, axis=0)
-    out = run_batch(c, alpha0, threads)
-    ok = out["status"] == 0
+    out = run_batch(c, alpha0, threads, labels=[f"0:{r}" for r in range(realizations)])
+    ok = check_failed_fraction(out["status"], c.monte_carlo.max_failed_fraction,
+                               f"realizations failed in the convergence study ({cells} cells, {flow}, sigma {sigma})")
     t = output_times(c)
     k_h = probe_frame(c, t)
     a_h, T_h, f_h = (out["frames"][q, k_h].T for q in range(3))  # (realization, x): alpha_s, T_ps, inflow_fraction
