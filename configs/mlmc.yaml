@@ -1,4 +1,4 @@
-# Multilevel Monte Carlo over grids (pipeline/mlmc/estimators.py, mlmc_runs.py; `snakemake --cores 2 mlmc`): the physics of
+# Multilevel Monte Carlo over grids (pipeline/mlmc/estimators.py, runs.py; `snakemake --cores 2 mlmc`): the physics of
 # the `converged` preset (configs/converged.yaml: F2 at the default rate, A = 3.0e4 J/kg, NOT energy-consistent)
 # on coarse levels of 100 / 200 / 400 cells, two sigma values.  Each sample of level l >= 1 is one physical bed
 # (100 um grains) averaged onto grids l and l-1 and solved on both.  Small on purpose (a few CPU-minutes): the converged targets (1600

@@ -37,7 +37,7 @@ analysis:
   T_ig: [600.0, 650.0, 700.0, 750.0]      # K
   probe: {x: auto, t: 20.2e-6, follow_front: true, front_window: 1.6e-4}   # front_window: m, +-2 cells of the 200-cell grid
 output: {fields: [alpha_s, p, T_ps, rate], dtype: float32, energy_audit: false}   # energy_audit: docs/energy.md
-rare_event:                     # subset simulation, `snakemake --cores 2 rare` (pipeline/rare/subset.py, rare_study.py)
+rare_event:                     # subset simulation, `snakemake --cores 2 rare` (pipeline/rare/subset.py, study.py)
   method: subset                # Au & Beck 2001, pCN chains with adaptive scale (Papaioannou et al. 2015)
   performance: T_ps_max         # max over bed cells and steps of T_ps | front_probe (front-following probe at t_h)
   p0: 0.1                       # conditional probability of a level

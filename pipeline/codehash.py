@@ -1,11 +1,11 @@
 """Which code a workflow stage runs, derived from the code itself, and its hash (docs/design.md 6, "Reruns").
 
-A *stage* is named by its stage file ``<dir>/stages/<stage>-<digest>.yaml``; the stage's rules are the
-Snakemake rules (``Snakefile``, ``rules/*.smk``) that read that file (their inputs name it as
-``P.stage(dir, "<stage>")``, ``M.stage("<stage>")`` or ``<stage>_stage(...)``), and its *verbs* are the
-``hotspots`` verbs those rules' shell commands call.  A verb's code is its handler in ``pipeline/cli.py`` (with the ``cli`` functions it
-calls and ``main``, which loads the config) plus the import closure of every ``pipeline``/``solver`` module
-those functions import, module-level and function-level imports alike, with the packages' ``__init__.py``.
+A *stage* is named by its stage file ``<dir>/stages/<stage>-<digest>.yaml``; the stage's rules are the Snakemake
+rules (``Snakefile``, ``rules/*.smk``) that read that file (their inputs name it as ``P.stage(dir, "<stage>")``,
+``M.stage("<stage>")`` or ``<stage>_stage(...)``), and its *verbs* are the ``hotspots`` verbs those rules' shell
+commands call. A verb's code is its handler in ``pipeline/cli.py`` (with the ``cli`` functions it calls and
+``main``, which loads the config) plus the import closure of every ``pipeline``/``solver`` module those functions
+import, module-level and function-level imports alike, with the packages' ``__init__.py``.
 The hash of a stage is sha256 over (relative path, bytes) of those files and the source text of those
 ``cli`` functions, so an edit anywhere in the code a stage runs reruns it, and an edit elsewhere (another
 verb's handler, a help text, a module the stage never imports) does not.

@@ -13,11 +13,11 @@ code is derived, not listed: the ``hotspots`` verbs of the rules that read the s
 closure of their handlers (:mod:`pipeline.codehash`), so the files a stage hashes follow the package layout
 (``pipeline/run/`` and ``solver/`` for the chunks, ``pipeline/products/`` for reduce and summarize,
 ``pipeline/figures/`` for the figures, ...).
-Every stage hashes ``pipeline/config.py``: its validation and defaults make the config object the stage
-reads (derived quantities such as ``dx`` and the chunk count included).  A change that leaves the resolved
-config equal (a comment, a key set to its default value) reruns nothing; a stage whose file is not rewritten keeps the config text
-it was last written with, which differs from the current one only in keys that stage does not use.
-Code is hashed by content, so ``touch`` or a checkout that leaves a file's bytes alone reruns nothing.
+Every stage hashes ``pipeline/config.py``: its validation and defaults make the config object the stage reads
+(derived quantities such as ``dx`` and the chunk count included). A change that leaves the resolved config equal (a
+comment, a key set to its default value) reruns nothing; a stage whose file is not rewritten keeps the config text
+it was last written with, which differs from the current one only in keys that stage does not use. Code is hashed by
+content, so ``touch`` or a checkout that leaves a file's bytes alone reruns nothing.
 
 **Sweeps.**  A config with a ``sweep`` block has one directory per point,
 ``results/<study>/point_<n>/`` (n in sweep order), each a complete study of its own (``config.yaml``,

@@ -1,4 +1,4 @@
-# Multilevel Monte Carlo over grids (pipeline/mlmc/estimators.py, mlmc_runs.py): `snakemake --cores 2 mlmc`.  The selected
+# Multilevel Monte Carlo over grids (pipeline/mlmc/estimators.py, runs.py): `snakemake --cores 2 mlmc`.  The selected
 # study if it has an `mlmc` block, else configs/mlmc.yaml; outputs under results/<that study>/.  Per sigma, a
 # static chain of mlmc.max_rounds checkpoints: round k reads the samples round k-1 asked for and asks for the
 # next ones (the passes of Giles' adaptive algorithm); a round after the algorithm finished repeats its
