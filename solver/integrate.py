@@ -12,48 +12,22 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .configuration import clipped_log_one_minus, configuration_constants, configuration_pressure_log
 from .eos import hugoniot_temperature, temperature
 from .flags import ALLOCATING, INLINE, KERNEL
-from .hotspot import (FOUR_PI, NEWTON_MAX_ITER, NEWTON_RTOL, ROUNDOFF_COMPRESSION, THIRD, arrhenius_rate,
-                      newton_step, pore_geometry_log, radius_rate_factor, surface_setup)
-from .vmath import log
+from .hotspot import arrhenius_rate
+from .hotspot_pass import hotspot_buffers, hotspot_step, rate_prefactor, reaction_rate, shell_rows
+from .material import add_mass_flux, transport
 from .scheme import (conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage_cells,
                      stage_faces, state_divergence)
-from .state import (A_S, AREG, ARES, BED_FRACTION, EHS, ENE, F_ALPHA_S, F_E_HS, F_GAS_ENERGY, F_HOTSPOT_ENERGY,
-                    F_INFLOW, F_P, F_P_G, F_P_S, F_RATE, F_RHO, F_RHO_G, F_RHO_S, F_SOLID_ENERGY, F_T_C, F_T_PS,
-                    F_T_S, F_TOTAL_ENERGY, F_U, FAIL_DT, FLOW_FINITE_RATE, LANES, NG, NPRIM, NVAR,
-                    SOURCE_DISSIPATION, TRACKED, VECTOR_LANES, W_A, W_DP, W_EHS, W_INF, W_NG, W_P, W_RG, W_RS, W_U)
+from .shell import GRID_MASS, shell_buffers, shell_grid, shell_params
+from .state import (A_S, AREG, ARES, ARS, EHS, ENE, F_ALPHA_S, F_E_HS, F_GAS_ENERGY, F_HOTSPOT_ENERGY, F_INFLOW,
+                    F_P, F_P_G, F_P_S, F_RATE, F_RHO, F_RHO_G, F_RHO_S, F_SOLID_ENERGY, F_T_C, F_T_PS, F_T_S,
+                    F_TOTAL_ENERGY, F_U, FAIL_DT, FLOW_FINITE_RATE, HOTSPOT_SHELL, LANES, NG, NPRIM, NVAR,
+                    REC_BED_START, REC_HEAT_CONTENT, REC_HEAT_INPUT, REC_HEAT_OUTFLOW, REC_REACTION_HEAT,
+                    REC_RUNAWAY_CELL, REC_RUNAWAY_TIME, SHELL_RECORD_ROWS, TRACKED, VECTOR_LANES, W_A, W_DP, W_EHS,
+                    W_INF, W_P, W_RG, W_RS, W_U)
 
 __all__ = ["TRACKED", "integrate", "integrate_block"]
-
-# rows of the per-lane pore-surface scratch of hotspot_step (physics.md 5.2, 5.6): the core temperature T_c,
-# T_ps, the pore radius R and the outer shell radius R_e, the collapse speed Rdot = max(0, -DR/Dt), A_h of
-# T_ps = T_c + A_h L, the layer thickness L (Newton iterate), c = 3 A_h/V3 of the flux balance, whether the lane
-# still iterates, whether it takes the Newton root (not the filled shell), and V3 (hotspot.pore_geometry_log)
-(ROW_T_C, ROW_T_PS, ROW_PORE_RADIUS, ROW_SHELL_RADIUS, ROW_COLLAPSE_SPEED, ROW_A_H, ROW_LAYER, ROW_NEWTON_C,
- ROW_ITERATING, ROW_USE_NEWTON, ROW_V3) = range(11)
-SURFACE_ROWS = 11
-
-
-@njit(**ALLOCATING)
-def hotspot_buffers(nl):
-    """Per-lane scratch of hotspot_step: SURFACE_ROWS separate (nl,) arrays (rows ROW_*)."""
-    return (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
-            np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))
-
-
-@njit(**INLINE)
-def rate_prefactor(a, rs, rg, prm):
-    """Y of the Arrhenius rate (physics.md 6.1): Y_g (prefactor 0) or Y_s, from a cell's primitives."""
-    rho = a * rs + (1.0 - a) * rg
-    return (1.0 - a) * rg / rho if prm.prefactor == 0 else a * rs / rho
-
-
-@njit(**INLINE)
-def reaction_rate(a, rs, rg, T_ps, prm):
-    """Rdot = Y Z exp(-T*/T_ps) (physics.md 6.1), Y = Y_g (prefactor 0) or Y_s, from a cell's primitives."""
-    return arrhenius_rate(T_ps, rate_prefactor(a, rs, rg, prm), prm.Z, prm.T_act)
 
 
 @njit(**INLINE)
@@ -69,232 +43,6 @@ def record_rate_inputs(aux, W, T_ps, lanes, n_lanes, prm):
             c = j + NG
             aux[0, j, r] = T_ps[j, r]
             aux[1, j, r] = rate_prefactor(W[W_A][c, r], W[W_RS][c, r], W[W_RG][c, r], prm)
-
-
-@njit(**INLINE)
-def accumulate_residence(j, T_ps, dt, mask, T_ig, time_above, run_above, longest_above):
-    """Exact per-step residence accumulators of cell ``j`` for every threshold (physics.md 6.4).
-
-    time_above += dt where T_ps > T_ig (the step's end value decides the step); run_above is the current
-    contiguous time above and longest_above its maximum, so a single hot passage and several separate ones
-    are told apart.  Lanes whose ``mask`` is False are left untouched.
-    """
-    for k in range(T_ig.shape[0]):
-        thr = T_ig[k]
-        for r in range(T_ps.shape[0]):
-            m = mask[r]
-            above = T_ps[r] > thr
-            ta = time_above[k, j, r]
-            ra = run_above[k, j, r]
-            la = longest_above[k, j, r]
-            ra_up = ra + dt[r]
-            time_above[k, j, r] = ta + dt[r] if (m and above) else ta
-            run_above[k, j, r] = (ra_up if above else 0.0) if m else ra
-            longest_above[k, j, r] = ra_up if (m and above and ra_up > la) else la
-
-
-@njit(**KERNEL)
-def hotspot_step(W, div, dt, mask, T_ps, T_ig, time_above, run_above, longest_above, residence, T_ps_max,
-                 E_hs_max, T_ps_int, rate_int, bed_time, surface, max_speed, beta_cache, beta_ok, heat_rate, prm):
-    """Pore-surface temperature of the state W and the exact per-step accumulators of the step of length
-    ``dt`` that ended in it.
-
-    T_c on the solid Hugoniot (physics.md 5.3); Rdot from ``div``, the face-velocity divergence of the
-    state W itself (scheme.state_divergence; physics.md 5.2), so that T_ps is a function of the state and
-    not of the step that led to it: a step shortened to land on an output time gives the T_ps that any
-    other step to the same state gives.  (With the stage-averaged divergence of the step, T_ps at the end
-    of a step depended on its length: in a captured front the second-stage divergence of U^n + dt L(U^n)
-    moves with dt, which made T_ps at every saved frame, the end of a shortened step, up to tens of K off.)
-    The E_hs source uses each stage's own divergence (scheme.stage_cells); the divergence of W is the one the
-    first stage of the next step heats with, so the flux balance and the energy constraint of 5.5 see the
-    same source at the same instant.
-
-    Accumulators (the rectangle rule with the step's end value, as for time_above), only in cells that
-    hold bed material (inflow_fraction < state.BED_FRACTION at the end of the step; physics.md 6.4):
-    T_ps_int += dt T_ps, rate_int += dt Rdot (the time integral of the rate, dimensionless: the reaction
-    progress a cell would reach without depletion), bed_time += dt; T_ps_max, E_hs_max and the residence
-    accumulators count bed material only (injected material counts as below every threshold).
-
-    T_ps by the bracket-safe Newton of 5.6 (_surface_temperatures).  time_above += dt where T_ps > T_ig and
-    the longest contiguous interval is tracked per (threshold, cell, realization).  Only lanes with ``mask``
-    True change.  ``surface`` (SURFACE_ROWS arrays of lanes, rows ROW_*) is scratch.  The radii, Rdot and
-    beta_s pass runs only in cells where some lane has E_hs > 0, the Newton pass only where some lane needs
-    it, the residence pass only where ``residence`` (int8 per cell) says it can change something: skipping
-    a pass changes no lane's value.  beta_s of the cells where it was computed is left in ``beta_cache``
-    (flagged in ``beta_ok``) for the first stage of the next step, which starts from these primitives
-    (scheme.stage_cells).  The reaction rate Rdot_rxn (physics.md 6.1) of every cell enters rate_int at
-    every step; the rate frames are computed where they are recorded (record_frame, _advance_block).
-    On the dissipation route (docs/energy.md) the surface flux is the reservoir's heat rate ``heat_rate``
-    (J m-3 s-1, scheme._update_cell_finite) over the pore surface 4 pi R^2 N_g, instead of beta_s Rdot.
-    """
-    nx = W[W_A].shape[0] - 2 * NG
-    inv_lam_n = 1.0 / (prm.conductivity * prm.n_prof)
-    noise = ROUNDOFF_COMPRESSION / prm.dx
-    hot = prm.hotspot == 1
-    finite = prm.flow == FLOW_FINITE_RATE
-    dissipating = finite and prm.source == SOURCE_DISSIPATION
-    g0, dg0 = configuration_constants(prm.m_B, prm.a0_B)
-    T_low = math.inf  # the lowest threshold
-    for k in range(T_ig.shape[0]):
-        T_low = T_ig[k] if T_ig[k] < T_low else T_low
-    for j in range(nx):
-        c = j + NG
-        n_hot = _core_temperatures(W, c, surface, E_hs_max, mask, hot, prm)
-        beta_ok[j] = 1 if n_hot > 0 else 0
-        if n_hot > 0:
-            _collapse(W, c, j, div, surface, beta_cache, max_speed, noise, inv_lam_n, finite, dissipating,
-                      heat_rate, g0, dg0, prm)
-            _surface_temperatures(W, c, surface, prm)
-        n_above, n_masked = _accumulate_step(W, c, j, surface[ROW_T_PS], dt, mask, T_low, T_ps, T_ps_max, T_ps_int,
-                                             rate_int, bed_time, prm)
-        # the residence pass changes nothing in a cell where no lane is above the lowest threshold and no
-        # lane has a run above one going (residence[j] == 0): skipped there.  residence[j] is cleared only
-        # when every lane has just reset its runs.
-        if n_above > 0 or residence[j] != 0:
-            accumulate_residence(j, surface[ROW_T_PS], dt, mask, T_ig, time_above, run_above, longest_above)
-            residence[j] = 1 if (n_above > 0 or n_masked > 0) else 0
-
-
-@njit(**INLINE)
-def _core_temperatures(W, c, surface, E_hs_max, mask, hot, prm):
-    """T_c of every lane of cell c, on the solid Hugoniot at the solid's own pressure (physics.md 5.3), into
-    the rows ROW_T_C and ROW_T_PS (T_ps = T_c without hot-spot heat), and E_hs_max of the bed material.
-    Returns the number of lanes with hot-spot heat (E_hs > 0)."""
-    T_c = surface[ROW_T_C]
-    Tps = surface[ROW_T_PS]
-    n_hot = 0
-    for r in range(W[W_A].shape[1]):
-        # the solid's own pressure p_s = P + alpha_g dp (P under F0, where dp = 0)
-        p_s = W[W_P][c, r] + (1.0 - W[W_A][c, r]) * W[W_DP][c, r]
-        tc = hugoniot_temperature(p_s, prm.p_ref, prm.rho_s_ref, prm.g1, prm.pi1, prm.cv1)
-        T_c[r] = tc
-        Tps[r] = tc
-        e_hs = W[W_EHS][c, r]
-        if hot:
-            bed = W[W_INF][c, r] < BED_FRACTION
-            E_hs_max[r] = e_hs if (mask[r] and bed and e_hs > E_hs_max[r]) else E_hs_max[r]
-            n_hot += 1 if e_hs > 0.0 else 0
-    return n_hot
-
-
-@njit(**INLINE)
-def _collapse(W, c, j, div, surface, beta_cache, max_speed, noise, inv_lam_n, finite, dissipating, heat_rate, g0,
-              dg0, prm):
-    """Pore radii R, R_e and V3 (physics.md 5.2), beta_s (left in ``beta_cache``), the collapse speed
-    Rdot = max(0, -DR/Dt) from the face-velocity divergence ``div`` and A_h = beta_s Rdot/(lambda_s n) of
-    T_ps = T_c + A_h L (5.6), in every lane of cell c, into the rows of ``surface``.  Where ``dissipating``
-    the surface flux is heat_rate/(4 pi R^2 N_g) instead (docs/energy.md): A_h = heat_rate/(4 pi R^2 N_g
-    lambda_s n)."""
-    R = surface[ROW_PORE_RADIUS]
-    Re = surface[ROW_SHELL_RADIUS]
-    V3 = surface[ROW_V3]
-    collapse_speed = surface[ROW_COLLAPSE_SPEED]
-    A_h = surface[ROW_A_H]
-    for r in range(W[W_A].shape[1]):
-        a = W[W_A][c, r]
-        ag = 1.0 - a
-        rs = W[W_RS][c, r]
-        n_pores = (a * rs + ag * W[W_RG][c, r]) * W[W_NG][c, r]
-        # one logarithm of alpha_g serves the pore radius and the configuration pressure
-        log_ag = log(ag)
-        R[r], Re[r], V3[r] = pore_geometry_log(ag, log_ag, n_pores)
-        s, ls = clipped_log_one_minus(a, log_ag)
-        beta = configuration_pressure_log(a, rs, s, ls, prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0)
-        beta_cache[j, r] = beta
-        # Rdot = -R (d_x u/3)(1 - K/alpha_g), positive exactly under compaction (physics.md 5.2); under
-        # F2 ``div`` holds D ln R^3/Dt of the finite-rate law itself (scheme._update_cell_finite)
-        d = div[j, r]
-        fac = 1.0 if finite else radius_rate_factor(a, W[W_P][c, r], prm.g1, prm.pi1, prm.g2, prm.pi2)
-        dR_dt = -R[r] * d * THIRD * fac
-        # the same compaction test as the E_hs source (scheme._update_cell): round-off jumps are not
-        # compaction (hotspot.ROUNDOFF_COMPRESSION), so the flux condition and the energy constraint
-        # of physics.md 5.5 see one source
-        dR_dt = dR_dt if d < -noise * max_speed[r] else 0.0
-        collapse_speed[r] = dR_dt
-        if dissipating:
-            hr = heat_rate[j, r]
-            A_h[r] = hr * inv_lam_n / (FOUR_PI * R[r] * R[r] * n_pores) if hr > 0.0 else 0.0
-        else:
-            A_h[r] = beta * dR_dt * inv_lam_n if dR_dt > 0.0 else 0.0
-
-
-@njit(**INLINE)
-def _surface_temperatures(W, c, surface, prm):
-    """T_ps of every lane of cell c with hot-spot heat (physics.md 5.6) into the row ROW_T_PS, from the
-    rows of _core_temperatures and _collapse: the filled shell where the flux-balance root lies outside
-    it, else the bracket-safe Newton of ``hotspot.pore_surface_temperature``, run here lane by lane with
-    the same arithmetic (a lane stops iterating when its own step is below tolerance; the loop ends when
-    no lane iterates)."""
-    T_c = surface[ROW_T_C]
-    Tps = surface[ROW_T_PS]
-    R = surface[ROW_PORE_RADIUS]
-    Re = surface[ROW_SHELL_RADIUS]
-    V3 = surface[ROW_V3]
-    A_h = surface[ROW_A_H]
-    L = surface[ROW_LAYER]
-    c3 = surface[ROW_NEWTON_C]
-    act = surface[ROW_ITERATING]
-    use_newton = surface[ROW_USE_NEWTON]
-    inv_cv1 = 1.0 / prm.cv1
-    n_prof = prm.n_prof
-    nl = W[W_A].shape[1]
-    n_newton = 0
-    for r in range(nl):
-        e_hs = W[W_EHS][c, r]
-        L0, cc, newton, dT_filled = surface_setup(e_hs * inv_cv1, A_h[r], R[r], Re[r], V3[r], n_prof)
-        L[r] = L0
-        c3[r] = cc
-        newton = newton and e_hs > 0.0
-        act[r] = 1.0 if newton else 0.0
-        use_newton[r] = act[r]
-        n_newton += 1 if newton else 0
-        # filled shell: the layer spans the whole shell (physics.md 5.6)
-        Tps[r] = T_c[r] + dT_filled if (e_hs > 0.0 and not newton) else Tps[r]
-    if n_newton > 0:
-        for _ in range(NEWTON_MAX_ITER):
-            n_active = 0
-            for r in range(nl):
-                Ln, step = newton_step(L[r], c3[r], W[W_EHS][c, r] * inv_cv1, R[r], n_prof)
-                on = act[r] > 0.0
-                L[r] = Ln if on else L[r]
-                on = on and not (step < NEWTON_RTOL * R[r])
-                act[r] = 1.0 if on else 0.0
-                n_active += 1 if on else 0
-            if n_active == 0:
-                break
-        for r in range(nl):
-            Tps[r] = T_c[r] + A_h[r] * L[r] if use_newton[r] > 0.0 else Tps[r]
-
-
-@njit(**INLINE)
-def _accumulate_step(W, c, j, Tps, dt, mask, T_low, T_ps, T_ps_max, T_ps_int, rate_int, bed_time, prm):
-    """T_ps of cell c (j) from the row ``Tps`` into the state's T_ps, and the bed-material accumulators
-    T_ps_max, T_ps_int += dt T_ps, rate_int += dt Rdot_rxn (physics.md 6.1, 6.4) of the stepping lanes.
-
-    On return ``Tps`` holds T_ps of bed material and 0 for injected material (below every threshold, for
-    accumulate_residence).  Returns (lanes above the lowest threshold T_low, NaN included; lanes not
-    stepping)."""
-    n_above = 0
-    n_masked = 0
-    for r in range(W[W_A].shape[1]):
-        m = mask[r]
-        t = Tps[r]
-        a = W[W_A][c, r]
-        bed = W[W_INF][c, r] < BED_FRACTION
-        mb = m and bed
-        T_ps[j, r] = t if m else T_ps[j, r]
-        T_ps_max[j, r] = t if (mb and t > T_ps_max[j, r]) else T_ps_max[j, r]
-        rate = reaction_rate(a, W[W_RS][c, r], W[W_RG][c, r], t, prm)
-        h = dt[r]
-        T_ps_int[j, r] = T_ps_int[j, r] + h * t if mb else T_ps_int[j, r]
-        rate_int[j, r] = rate_int[j, r] + h * rate if mb else rate_int[j, r]
-        bed_time[j, r] = bed_time[j, r] + h if mb else bed_time[j, r]
-        # injected material is below every threshold: it never adds time above, and ends a run above
-        t = t if bed else 0.0
-        Tps[r] = t
-        n_above += 0 if t <= T_low else 1  # NaN counts as above: its cell is never skipped
-        n_masked += 0 if m else 1
-    return n_above, n_masked
 
 
 @njit(**INLINE)
@@ -473,7 +221,8 @@ def _interpolate_frames(frames, R, r, k_next, times, t_old, t_new, dt, field_ids
 def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                    frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                    fail_cell, fail_time,
-                   steps, skips, totals0, totals1, boundary_flux, boundary_flux_frames):
+                   steps, skips, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
+                   shell_record):
     """Advance the lane block of realizations b0..b0+n-1 (one SIMD lane each) through every output time.
 
     All work arrays are allocated here, once, outside the time loop.  The block's copies of the outputs
@@ -485,6 +234,11 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     scheme.stage_cells), heat_rate (the dissipation route's step-averaged hot-spot heat rate), dvs, heat, fcode,
     fcell, stage_max_speed (stage scratch), surface (hotspot_step), bflux_old (bflux at the start of a step
     that crosses an output time; boundary_flux_frames receives bflux at every output time).
+
+    Carried with the solid (material.py), where the model needs them: theta (the pore shells' node excesses,
+    prm.shell; grid ``sgrid``, parameters ``sprm``), mat (the material-frame accumulators, prm.material; into
+    ``material_out``), transported after each step with its solid mass fluxes mflux; srec, the shell record
+    (state.REC_*, into ``shell_record``).
     """
     nl = n
     nxg = U_all.shape[1]
@@ -535,6 +289,25 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     bflux = np.zeros((nq, 2, nl))
     bflux_old = np.zeros((nq, 2, nl))
     tot = np.zeros((nq, nl))
+    # carried with the solid: the shells' node excesses (prm.shell) and the material-frame accumulators
+    # (prm.material: time above each threshold, peak T_ps, rate integral), each (rows, nx, lanes)
+    shelled = prm.shell == HOTSPOT_SHELL
+    carried = prm.material == 1
+    n_nodes = sgrid.shape[1]
+    theta = np.zeros((n_nodes, nx, nl)) if shelled else np.zeros((1, 1, nl))
+    mat = np.zeros((nt + 2, nx, nl)) if carried else np.zeros((1, 1, nl))
+    mflux = np.zeros((nx + 1, nl))
+    carry = np.zeros(nl)
+    node_heat = sgrid[GRID_MASS] * sprm.cv  # J/kg/K of each node's share of the shell's solid
+    no_weight = np.zeros(nt + 2)
+    not_counted = np.zeros(nl)
+    srec = np.zeros((SHELL_RECORD_ROWS, nl))
+    for r in range(nl):
+        srec[REC_RUNAWAY_TIME, r] = np.nan
+        srec[REC_RUNAWAY_CELL, r] = -1.0
+        srec[REC_BED_START, r] = -1.0
+    sscratch, slane = shell_buffers(n_nodes, nl)
+    srows = shell_rows(nl)
 
     for k in range(NVAR):
         uk = Ua[k]
@@ -555,8 +328,9 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     stage_faces(Wa, F, slopes, WL, WR, fan, prm)
     if prm.hotspot == 1:
         state_divergence(F, div_h, prm)
-    hotspot_step(Wa, div_h, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint, btime,
-                 surface, max_speed, beta_c, beta_ok, heat_rate, prm)  # dt = 0
+    hotspot_step(Wa, div_h, dt, t, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint, btime,
+                 surface, max_speed, beta_c, beta_ok, heat_rate, theta, mat, srec, sgrid, sprm, sscratch, slane,
+                 srows, prm)  # dt = 0
     record_frame(frames, 0, field_ids, Ua, Wa, T_ps, lane_status, prm, b0, n)
     for q in range(nq):
         for r in range(n):
@@ -597,12 +371,16 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                     bflux_old[q, 0, r] = bflux[q, 0, r]
                     bflux_old[q, 1, r] = bflux[q, 1, r]
         # the face fluxes of the first stage are those of the face sweep at the end of the previous step
+        if shelled or carried:
+            add_mass_flux(mflux, F[ARS], 0.5 if second else 1.0, True)
         if second:
             # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
             stage_cells(Ua, Ub, Wa, 0.0, dt, mask, t, lane_status, lane_fail_cell, lane_fail_time, max_speed,
                         lane_skips, div_b, div_a, bflux, 0.5, F, fan, heat, dvs, fcode, fcell, stage_max_speed, beta_c,
                         beta_ok, heat_rate, prm)
             stage_faces(Wa, F, slopes, WL, WR, fan, prm)
+            if shelled or carried:
+                add_mass_flux(mflux, F[ARS], 0.5, False)
             stage_cells(Ua, Ub, Wa, 0.5, dt, mask, t, lane_status, lane_fail_cell, lane_fail_time, max_speed,
                         lane_skips, div_a, div_b, bflux, 0.5, F, fan, heat, dvs, fcode, fcell, stage_max_speed, beta_c,
                         beta_ok, heat_rate, prm)
@@ -615,17 +393,25 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
         # the face sweep of the next step's first stage (the fluxes depend on the primitives only), which
         # also gives the new state's own divergence
         stage_faces(Wa, F, slopes, WL, WR, fan, prm)
+        # what the solid carries goes where the step's solid mass fluxes took it (Ub: the state at the start
+        # of the step), before the hot-spot pass adds the step's sources
+        if shelled:
+            transport(theta, Ub[ARS], mflux, dt, mask, 1.0 / dx, NG, carry, srec[REC_HEAT_OUTFLOW], node_heat)
+        if carried:
+            transport(mat, Ub[ARS], mflux, dt, mask, 1.0 / dx, NG, carry, not_counted, no_weight)
         # T_ps of the new state from that state's own compaction rate (hotspot_step); under F2 the compaction
         # rate is the finite-rate relaxation's own, D ln R^3/Dt averaged over the step's stages as it fed the
         # E_hs source (scheme._update_cell_finite): the state alone does not carry it
         if finite:
-            hotspot_step(Wa, div_b if second else div_a, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax,
-                         emax, tint, rint, btime, surface, max_speed, beta_c, beta_ok, heat_rate, prm)
+            hotspot_step(Wa, div_b if second else div_a, dt, t, mask, T_ps, T_ig, ta, run_above, la, residence, tmax,
+                         emax, tint, rint, btime, surface, max_speed, beta_c, beta_ok, heat_rate, theta, mat, srec,
+                         sgrid, sprm, sscratch, slane, srows, prm)
         else:
             if prm.hotspot == 1:
                 state_divergence(F, div_h, prm)
-            hotspot_step(Wa, div_h, dt, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint,
-                         btime, surface, max_speed, beta_c, beta_ok, heat_rate, prm)
+            hotspot_step(Wa, div_h, dt, t, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint,
+                         btime, surface, max_speed, beta_c, beta_ok, heat_rate, theta, mat, srec, sgrid, sprm,
+                         sscratch, slane, srows, prm)
         for r in range(nl):
             if mask[r]:
                 t[r] = t_end if lands_on_end[r] else t[r] + dt[r]
@@ -642,8 +428,22 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                     _interpolate_frames(frames, b0 + r, r, k_next, times, t_old[r], t[r], dt[r], field_ids, f_old,
                                         f_new, rate_old, rate_new, bflux_old, bflux, boundary_flux_frames, prm)
     _totals(Ua, tot, dx)
+    if shelled:
+        for j in range(nx):
+            c = j + NG
+            for r in range(nl):
+                content = 0.0
+                for k in range(n_nodes):
+                    content += node_heat[k] * theta[k, j, r]
+                srec[REC_HEAT_CONTENT, r] += Wa[W_A][c, r] * Wa[W_RS][c, r] * content * dx
     for r in range(n):
         R = b0 + r
+        for q in range(SHELL_RECORD_ROWS):
+            shell_record[q, R] = srec[q, r]
+        if carried:
+            for k in range(nt + 2):
+                for j in range(nx):
+                    material_out[k, j, R] = mat[k, j, r]
         status[R] = lane_status[r]
         fail_cell[R] = lane_fail_cell[r]
         fail_time[R] = lane_fail_time[r]
@@ -673,7 +473,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
 def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
                     frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                     fail_cell, fail_time,
-                    steps, skips, totals0, totals1, boundary_flux, boundary_flux_frames):
+                    steps, skips, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
+                    shell_record):
     """Advance realizations r0..r1-1 of ``U_all`` (NVAR, nx + 2 NG, R) from times[0] to times[-1].
 
     Each realization takes its own CFL step dt = cfl dx / max(|u| + c_f) (physics.md 4.4), the last one
@@ -690,19 +491,21 @@ def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
         _advance_block(U_all, b0, min(LANES, r1 - b0), times, prm, field_ids, T_ig, max_steps, frames,
                        time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                        fail_cell, fail_time, steps, skips,
-                       totals0, totals1, boundary_flux, boundary_flux_frames)
+                       totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out, shell_record)
 
 
 @njit(cache=True, parallel=True)
 def _integrate_parallel(U, starts, times, prm, field_ids, T_ig, max_steps, frames, time_above,
                         longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell,
                         fail_time, steps, skips,
-                        totals0, totals1, boundary_flux, boundary_flux_frames):
+                        totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
+                        shell_record):
     for b in prange(starts.shape[0] - 1):
         integrate_block(U, starts[b], starts[b + 1], times, prm, field_ids, T_ig, max_steps, frames,
                         time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                         fail_cell, fail_time, steps,
-                        skips, totals0, totals1, boundary_flux, boundary_flux_frames)
+                        skips, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
+                        shell_record)
 
 
 def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=10_000_000):
@@ -723,6 +526,11 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
 
     The batch is padded to whole SIMD vectors (state.VECTOR_LANES) with copies of its last realization;
     the copies are dropped from every output.
+
+    Besides the frames and the Eulerian accumulators the result holds the shell record (``shell_outputs``:
+    runaway time, cell and first bed cell; the shell audit in J m-2; NaN/-1/0 under the closure) and the
+    material-frame accumulators ``material_time_above`` (n_T_ig, nx, R; s), ``material_T_ps_max`` (nx, R; K)
+    and ``material_rate_int`` (nx, R; 1), zero unless prm.material (physics.md 6.8).
     """
     U_in = np.ascontiguousarray(U, dtype=np.float64)
     n_real = U_in.shape[2]
@@ -755,11 +563,15 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         boundary_flux=np.zeros((len(TRACKED), 2, nr)),
         boundary_flux_frames=np.full((len(TRACKED), 2, times.shape[0], nr), np.nan),
     )
+    n_T = T_ig.shape[0]
+    material = np.zeros((n_T + 2, nx, nr))
+    record = np.zeros((SHELL_RECORD_ROWS, nr))
+    sgrid, sprm = shell_model(prm)
     args = (times, prm, field_ids, T_ig, max_steps, out["frames"], out["time_above"], out["longest_above"],
             out["T_ps_max"], out["E_hs_max"], out["T_ps_int"], out["rate_int"], out["bed_time"], out["status"],
             out["fail_cell"], out["fail_time"], out["steps"],
             out["energy_reset_skips"], out["totals0"], out["totals1"], out["boundary_flux"],
-            out["boundary_flux_frames"])
+            out["boundary_flux_frames"], sgrid, sprm, material, record)
     import numba
 
     threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
@@ -780,11 +592,34 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         # early) do not leave a thread idle
         with numba.parallel_chunksize(1):
             _integrate_parallel(U, starts, *args)
+    out.update(shell_outputs(record))
+    out["material_time_above"] = material[:n_T]
+    out["material_T_ps_max"] = material[n_T]
+    out["material_rate_int"] = material[n_T + 1]
     if pad:
         U_in[...] = U[:, :, :n_real]
         out = {k: v[..., :n_real] for k, v in out.items()}
     out["U"] = U_in
     return out
+
+
+def shell_model(prm):
+    """(grid, ShellParams) of the pore shells (docs/hotspot_shell.md 2.4, 3.1): ``prm.shell_nodes`` nodes
+    clustered by ``prm.shell_stretch``, the solid's conductivity, reference density and heat capacity, the heat
+    of reaction ``prm.heat`` and the Arrhenius constants; a 3-node grid under the closure (not used)."""
+    n = int(prm.shell_nodes) if prm.shell == HOTSPOT_SHELL else 3
+    grid = shell_grid(n, float(prm.shell_stretch) if prm.shell == HOTSPOT_SHELL else 1.0)
+    return grid, shell_params(prm.conductivity, prm.rho_s_ref, prm.cv1, prm.heat, prm.Z, prm.T_act)
+
+
+def shell_outputs(record):
+    """The named per-realization outputs of the shell record (state.REC_* rows of (rows, R))."""
+    return dict(runaway_time=record[REC_RUNAWAY_TIME].copy(),
+                runaway_cell=record[REC_RUNAWAY_CELL].astype(np.int64),
+                runaway_bed_start=record[REC_BED_START].astype(np.int64),
+                shell_heat_input=record[REC_HEAT_INPUT].copy(), reaction_heat=record[REC_REACTION_HEAT].copy(),
+                shell_heat_content=record[REC_HEAT_CONTENT].copy(),
+                shell_heat_outflow=record[REC_HEAT_OUTFLOW].copy())
 
 
 def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
@@ -816,9 +651,14 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
         return
     conserved_buffers(nxg, nl)
     primitive_buffers(nxg, nl)
-    hotspot_step(W, f(nx, nl), f(nl), mask, f(nx, nl), f(n_thresholds), f(n_thresholds, nx, nl),
+    sgrid, sprm = shell_model(prm)
+    sscratch, slane = shell_buffers(sgrid.shape[1], nl)
+    hotspot_step(W, f(nx, nl), f(nl), f(nl), mask, f(nx, nl), f(n_thresholds), f(n_thresholds, nx, nl),
                  f(n_thresholds, nx, nl), f(n_thresholds, nx, nl), beta_ok.copy(), f(nx, nl), f(nl), f(nx, nl),
-                 f(nx, nl), f(nx, nl), hotspot_buffers(nl), f(nl), f(nx, nl), beta_ok, f(nx, nl), prm)
+                 f(nx, nl), f(nx, nl), hotspot_buffers(nl), f(nl), f(nx, nl), beta_ok, f(nx, nl),
+                 f(sgrid.shape[1], nx, nl), f(n_thresholds + 2, nx, nl), f(SHELL_RECORD_ROWS, nl), sgrid, sprm,
+                 sscratch, slane, shell_rows(nl), prm)
+    transport(f(1, nx, nl), f(nxg, nl), f(nx + 1, nl), f(nl), mask, 1.0, NG, f(nl), f(nl), f(1))
     F, slopes, WL, WR, fan = face_buffers(nx, nl)
     state_divergence(F, f(nx, nl), prm)
     relax_all(U, W, f(nl), mask, status, ints[0], f(nl), f(nl), ints[1], ints[2], ints[3], prm)

@@ -37,3 +37,8 @@ class Params(NamedTuple):
     inv_tau: float = 0.0  # F2: > 0 replaces the state-dependent rate by a fixed relaxation time 1/inv_tau
     source: int = 0  # state.SOURCE_CONFIGURATION (physics.md 5.5) or state.SOURCE_DISSIPATION (F2, docs/energy.md)
     f_diss: float = 1.0  # dissipation route: the fraction of the solid's relaxation dissipation the pore walls take
+    shell: int = 0  # state.HOTSPOT_CLOSURE (physics.md 5.6) or state.HOTSPOT_SHELL (docs/hotspot_shell.md)
+    shell_nodes: int = 16  # radial nodes of the shell grid (shell.shell_grid)
+    shell_stretch: float = 6.0  # clustering of the shell's nodes at the pore surface (shell.shell_nodes)
+    heat: float = 0.0  # heat of reaction Q released in the shell (J/kg)
+    material: int = 0  # 1 = carry the material-frame accumulators with the solid (solver/material.py)

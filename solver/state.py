@@ -136,3 +136,17 @@ FLOW_CODES = {"kapila": FLOW_INSTANT, "finite_rate": FLOW_FINITE_RATE}
 SOURCE_CONFIGURATION = 0
 SOURCE_DISSIPATION = 1
 SOURCE_CODES = {"configuration": SOURCE_CONFIGURATION, "dissipation": SOURCE_DISSIPATION}
+
+# hot-spot models (params.Params.shell): the algebraic pore-surface closure of physics.md 5.6, or the heat
+# equation in each pore's solid shell with thermal memory and the runaway criterion (docs/hotspot_shell.md)
+HOTSPOT_CLOSURE = 0
+HOTSPOT_SHELL = 1
+HOTSPOT_MODELS = {"closure": HOTSPOT_CLOSURE, "shell": HOTSPOT_SHELL}
+
+# rows of the per-realization shell record (integrate.integrate unpacks them into named outputs): the start time
+# of the first step whose start state ran away (s, NaN: never), its cell and the first bed cell then (-1: never),
+# and the shell audit in J m-2: hot-spot heat put into the shells, reaction heat released in them, their heat
+# content at t_end, and the shell heat carried out through the boundary faces
+(REC_RUNAWAY_TIME, REC_RUNAWAY_CELL, REC_BED_START, REC_HEAT_INPUT, REC_REACTION_HEAT, REC_HEAT_CONTENT,
+ REC_HEAT_OUTFLOW) = range(7)
+SHELL_RECORD_ROWS = 7
