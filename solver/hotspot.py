@@ -5,7 +5,7 @@ R_e = (3/(4 pi N_g))^(1/3).  Inside the shell the temperature profile is
 T(r) = T_c + (T_ps - T_c) ((delta - r)/L)^n for R <= r <= delta = R + L and T_c beyond (5.4).
 
 The pieces are branch-free scalar kernels, inlined into the lane loops of scheme.py and integrate.py;
-``pore_surface_temperature`` composes them for one cell (the lane loop of ``integrate.hotspot_step``
+``pore_surface_temperature`` composes them for one cell (the lane loop of ``hotspot_pass.hotspot_step``
 runs the same Newton iteration lane by lane, with the same arithmetic).
 """
 import math

@@ -145,10 +145,13 @@ def hotspot_step(W, div, dt, t, mask, T_ps, T_ig, time_above, run_above, longest
         c = j + NG
         n_hot = _core_temperatures(W, c, surface, E_hs_max, mask, hot, prm)
         if shelled:
-            # a cell's shells evolve where some lane has hot-spot heat or a heated shell carried in
+            # a cell's shells are stepped where some lane has hot-spot heat, a heated shell carried in, or a
+            # core hot enough to react (T_c >= T_off); elsewhere the step would leave theta = 0 exactly, so
+            # skipping it changes no lane's bits
             if n_hot == 0:
+                T_c = surface[ROW_T_C]
                 for r in range(W[W_A].shape[1]):
-                    n_hot += 1 if theta[0, j, r] > 0.0 else 0
+                    n_hot += 1 if (theta[0, j, r] > 0.0 or T_c[r] >= sprm.T_off) else 0
             beta_ok[j] = 1 if n_hot > 0 else 0
             if n_hot > 0:
                 _collapse(W, c, j, div, surface, beta_cache, max_speed, noise, inv_lam_n, finite, dissipating,
@@ -324,8 +327,8 @@ def _shell_pass(W, c, j, dt, t, mask, surface, beta_cache, heat_rate, dissipatin
 
     The step's heat per unit solid mass is the surface flux of the closure over the pore surface, times dt:
     surface_flux_heating(beta_s Rdot) dt on the configuration route, heat_rate dt/(alpha_s rho_s) on the
-    dissipation route (the reservoir's own increment, docs/energy.md); 0 where the pores do not collapse and in
-    lanes not stepping.  The audit rows of ``record`` take alpha_s rho_s dx times the heat and the step's
+    dissipation route (the reservoir's own increment, docs/energy.md); 0 where the pores do not collapse, where
+    E_hs = 0 and in lanes not stepping.  The audit rows of ``record`` take alpha_s rho_s dx times the heat and the step's
     reaction heat; the first step whose start state has run away sets the runaway time (the start ``t`` of the
     step), cell and first bed cell."""
     nl = W[W_A].shape[1]
@@ -349,7 +352,9 @@ def _shell_pass(W, c, j, dt, t, mask, surface, beta_cache, heat_rate, dissipatin
         else:
             h = surface_flux_heating(beta_cache[j, r] * Rdot[r], R[r], V3[r], W[W_RS][c, r]) * dt[r]
             h = h if Rdot[r] > 0.0 else 0.0
-        heat[r] = h if mask[r] else 0.0
+        # (only where the reservoir holds heat, as for the closure: a lane's heat does not depend on whether
+        # another lane made the cell active)
+        heat[r] = h if (mask[r] and W[W_EHS][c, r] > 0.0) else 0.0
         reacted[r] = 0.0
     shell_step(theta, j, heat, T_c, rho3, v23, dt, srows[SHELL_Y], mask, sgrid, sprm, sscratch, slane, reacted,
                runaway)

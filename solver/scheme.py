@@ -532,7 +532,7 @@ def stage_cells(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, max_sp
     |u| + c_f of the output state.  ``fan`` (the HLLC scratch, free once the fluxes are computed), heat, dv,
     fcode, fcell, stage_max_speed (the running maximum of the sweep) are per-lane scratch.  ``beta_cache``
     (x, lanes) holds beta_s of the primitives ``W`` in the cells j where ``beta_ok[j]`` is set (by
-    ``integrate.hotspot_step``); only the first stage of a step, whose input primitives those are, reads it.
+    ``hotspot_pass.hotspot_step``); only the first stage of a step, whose input primitives those are, reads it.
     ``heat_rate`` (x, lanes) receives the step-averaged rate of the dissipation route's hot-spot heat (J m-3 s-1;
     _update_cell_finite), untouched on the configuration route.
     """
@@ -586,7 +586,7 @@ def state_divergence(F, div, prm):
 
     Computed from the face sweep of the first stage of the step that starts from that state (the same
     bits as that stage's own divergence), so the pore-surface temperature that uses it is a function of
-    the state alone, not of the length of the step that produced it (integrate.hotspot_step).
+    the state alone, not of the length of the step that produced it (hotspot_pass.hotspot_step).
     """
     nx = div.shape[0]
     nl = div.shape[1]
@@ -673,7 +673,7 @@ def _update_cell(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips, div_pr
         div_out[j, r] = 0.5 * (div_prev[j, r] + d) if average_div else d
         n_compressed += 1 if d < -noise * max_speed[r] else 0
     if hot and n_compressed > 0 and first and beta_ok[j] != 0:
-        # the first stage's primitives are the ones integrate.hotspot_step saw at the end of the previous
+        # the first stage's primitives are the ones hotspot_pass.hotspot_step saw at the end of the previous
         # step, which left beta_s of this cell in beta_cache: the same bits, without two logarithms and
         # two exponentials per lane
         for r in range(nl):
@@ -723,7 +723,7 @@ def _update_cell_finite(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips,
     The compaction rate of the hot-spot model is the relaxation's own: over the stage,
     D alpha_s/Dt = d_alpha/(w1 dt) (w1 dt is the weight of this stage's update in the step), and
     q = D ln R_g^3/Dt = d_x u - (D alpha_s/Dt)/alpha_g (R_g^3 = 3 alpha_g/(4 pi N_g), D ln N_g/Dt = -d_x u).
-    q (stage-averaged like the divergence of F0) goes to ``div_out``, from which integrate.hotspot_step
+    q (stage-averaged like the divergence of F0) goes to ``div_out``, from which hotspot_pass.hotspot_step
     forms Rdot = -R_g q/3: one value feeds both (physics.md 5.2, 5.5).
 
     The E_hs source, where q < 0 beyond round-off:

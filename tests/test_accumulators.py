@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from reference.timeseries import longest_time_above, residence_time
-from solver.integrate import accumulate_residence
+from solver.hotspot_pass import accumulate_residence
 
 
 def _pulse(t, t0, width, peak, base=300.0):
@@ -74,7 +74,8 @@ def test_residence_skip_changes_nothing():
     from pipeline.run.parameters import solver_params
     from solver import state as S
     from solver.eos import hugoniot_temperature
-    from solver.integrate import hotspot_buffers, hotspot_step
+    from solver.hotspot_pass import hotspot_buffers, hotspot_step
+    from passes import shell_arguments
     from solver.scheme import primitive_buffers
 
     prm = solver_params(load_config(Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"))
@@ -103,10 +104,11 @@ def test_residence_skip_changes_nothing():
             if not skip:
                 residence[:] = 1
             n_skipped += int(np.sum((residence == 0) & ~hot.any(axis=1)))
-            hotspot_step(W, np.zeros((nx, nl)), dt, mask, T_ps, T_ig, acc[0], acc[1], acc[2], residence, T_max,
-                         np.zeros(nl), np.zeros((nx, nl)), np.zeros((nx, nl)), np.zeros((nx, nl)),
+            hotspot_step(W, np.zeros((nx, nl)), dt, np.zeros(nl), mask, T_ps, T_ig, acc[0], acc[1], acc[2],
+                         residence, T_max, np.zeros(nl), np.zeros((nx, nl)), np.zeros((nx, nl)), np.zeros((nx, nl)),
                          hotspot_buffers(nl), np.full(nl, 3000.0), np.zeros((nx, nl)),
-                         np.zeros(nx, dtype=np.int8), np.zeros((nx, nl)), prm)
+                         np.zeros(nx, dtype=np.int8), np.zeros((nx, nl)), *shell_arguments(prm, nx, nl, T_ig.size),
+                         prm)
         runs.append((acc, T_ps, T_max, n_skipped))
     (acc_a, T_a, M_a, skipped), (acc_b, T_b, M_b, _) = runs
     assert skipped > 20  # the skip was exercised

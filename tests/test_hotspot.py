@@ -218,7 +218,9 @@ def test_lane_kernel_matches_the_scalar_model():
     from solver import state as S
     from solver.configuration import configuration_constants, configuration_pressure, configuration_pressure_c
     from solver.hotspot import ROUNDOFF_COMPRESSION, pore_geometry, radius_rate_factor
-    from solver.integrate import hotspot_buffers, hotspot_step, record_frame
+    from solver.hotspot_pass import hotspot_buffers, hotspot_step
+    from solver.integrate import record_frame
+    from passes import shell_arguments
     from solver.scheme import primitive_buffers
 
     prm = solver_params(load_config(Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"))
@@ -239,10 +241,10 @@ def test_lane_kernel_matches_the_scalar_model():
     T_ps = np.zeros((nx, nl))
     acc = [np.zeros((2, nx, nl)) for _ in range(3)]
     beta_cache, beta_ok = np.full((nx, nl), np.nan), np.full(nx, 7, dtype=np.int8)
-    hotspot_step(W, div, np.zeros(nl), np.ones(nl, dtype=np.bool_), T_ps, T_ig, acc[0], acc[1], acc[2],
-                 np.zeros(nx, dtype=np.int8), np.zeros((nx, nl)), np.zeros(nl), np.zeros((nx, nl)),
+    hotspot_step(W, div, np.zeros(nl), np.zeros(nl), np.ones(nl, dtype=np.bool_), T_ps, T_ig, acc[0], acc[1],
+                 acc[2], np.zeros(nx, dtype=np.int8), np.zeros((nx, nl)), np.zeros(nl), np.zeros((nx, nl)),
                  np.zeros((nx, nl)), np.zeros((nx, nl)), hotspot_buffers(nl), smax, beta_cache, beta_ok,
-                 np.zeros((nx, nl)), prm)
+                 np.zeros((nx, nl)), *shell_arguments(prm, nx, nl, T_ig.size), prm)
     # the rate is evaluated where it is recorded, from T_ps and the primitives
     frames = np.full((1, 1, nx, nl), np.nan)
     U = tuple(np.zeros_like(W[0]) for _ in range(S.NVAR))  # the rate frame reads no conserved variable
