@@ -24,9 +24,12 @@ boundary:
   left:  {type: piston, velocity: 60.0}                          # m/s
   right: {type: wall}
 hotspot: {conductivity: 0.4538, profile_exponent: 5, pore_radius: 7.0e-6, energy_budget: auto,
-          source: configuration, dissipation_fraction: 1.0}   # source: the paper's beta_s Rdot (NOT paid for by
+          source: configuration, dissipation_fraction: 1.0,   # source: the paper's beta_s Rdot (NOT paid for by
                               # the flow) | dissipation (F2: the solid's relaxation dissipation, docs/energy.md)
-reaction: {Z: 5.0e19, T_activation: 2.65e4, prefactor: gas_mass_fraction}
+          model: closure, shell: {nodes: 16, stretch: 6.0}}   # model: closure (physics.md 5.6) | shell (the pore
+                              # shell's heat equation and thermal runaway, docs/hotspot_shell.md; its radial grid)
+reaction: {Z: 5.0e19, T_activation: 2.65e4, prefactor: gas_mass_fraction,
+           heat: 5.68e6}      # J/kg, released in the pore shell (model shell only; docs/hotspot_shell.md 2.3)
 porosity:
   mean: 0.8
   sigma: [0.01, 0.02, 0.03, 0.04, 0.05]   # standard deviation of alpha_s(x, 0); CV_s = sigma/0.8
@@ -36,6 +39,7 @@ monte_carlo: {realizations: 600, chunk_size: 150, seed: 20190624, max_failed_fra
 analysis:
   T_ig: [600.0, 650.0, 700.0, 750.0]      # K
   probe: {x: auto, t: 20.2e-6, follow_front: true, front_window: 1.6e-4}   # front_window: m, +-2 cells of the 200-cell grid
+  material_frame: false                   # also the residence statistics carried with the solid (physics.md 6.8)
 output: {fields: [alpha_s, p, T_ps, rate], dtype: float32, energy_audit: false}   # energy_audit: docs/energy.md
 rare_event:                     # subset simulation, `snakemake --cores 2 rare` (pipeline/rare/subset.py, study.py)
   method: subset                # Au & Beck 2001, pCN chains with adaptive scale (Papaioannou et al. 2015)

@@ -72,6 +72,7 @@ __all__ = [
     "Side",
     "Boundary",
     "Hotspot",
+    "Shell",
     "Reaction",
     "Field",
     "Porosity",
@@ -142,6 +143,9 @@ AUDIT_FIELDS = ("alpha_s", "rho", "u", "p_s", "p_g", "rho_s", "rho_g", "total_en
                 "gas_internal_energy", "hotspot_energy")
 #: hot-spot heat sources (physics.md 5.5; docs/energy.md)
 HOTSPOT_SOURCES = ("configuration", "dissipation")
+#: pore-surface temperature models: the algebraic closure of physics.md 5.6, or the heat equation in the pore's
+#: solid shell with its thermal-runaway criterion (docs/hotspot_shell.md; solver/state.py HOTSPOT_MODELS)
+HOTSPOT_MODELS = ("closure", "shell")
 DTYPES = ("float32", "float64")
 RARE_METHODS = ("subset",)
 #: the performance functions of subset simulation (physics.md 6.5; pipeline/rare_study.py records both)
@@ -374,10 +378,16 @@ KEYS: tuple[Key, ...] = (
         expected="'auto' or a float > 0 (J/kg)"),
     Key("hotspot.source", "choice", "1", "configuration", choices=HOTSPOT_SOURCES),
     Key("hotspot.dissipation_fraction", _F, "1", 1.0, lo=0.0, hi=1.0, lo_open=False, hi_open=False),
+    Key("hotspot.model", "choice", "1", "closure", choices=HOTSPOT_MODELS),
+    Key("hotspot.shell", _B),
+    Key("hotspot.shell.nodes", _I, "1", 16, lo=3),
+    Key("hotspot.shell.stretch", _F, "1", 6.0, lo=0.0),
     Key("reaction", _B),
     Key("reaction.Z", _F, "s-1", 5.0e19, lo=0.0, lo_open=False),
     Key("reaction.T_activation", _F, "K", 2.65e4, lo=0.0),
     Key("reaction.prefactor", "choice", "1", "gas_mass_fraction", choices=PREFACTORS),
+    Key("reaction.heat", _F, "J kg-1", 5.68e6, lo=0.0, lo_open=False,
+        expected="a float >= 0 (J/kg; HMX's heat of explosion 5.68e6, docs/hotspot_shell.md 2.3)"),
     Key("porosity", _B, null=True,
         expected="a mapping with keys mean, sigma, field, bounds, or null (deterministic run)"),
     Key("porosity.mean", _F, "1", 0.8, lo=0.0, hi=1.0),
@@ -409,6 +419,7 @@ KEYS: tuple[Key, ...] = (
         within=Within("time.t_end", 0.0, 1.0, hi_open=False, text="a float in (0, time.t_end = {ref}]")),
     Key("analysis.probe.follow_front", "bool", "1", True),
     Key("analysis.probe.front_window", _F, "m", 1.6e-4, lo=0.0, lo_open=False),
+    Key("analysis.material_frame", "bool", "1", False),
     Key("output", _B),
     Key("output.fields", "names", "1", ["alpha_s", "p", "T_ps", "rate"], choices=OUTPUT_FIELDS,
         expected="a non-empty list of unique names from " + ", ".join(OUTPUT_FIELDS)),
@@ -552,7 +563,9 @@ _NOT_INPUTS = {"study": "it names the output directory", "preset": "it is a labe
 _UNSWEEPABLE = {"study": "it names the output directory",
                 "porosity.sigma": "sigma is always the inner sweep; list it in porosity.sigma",
                 "sweep": "a sweep cannot sweep itself",
-                "sensitivity": "a sensitivity study runs one point"}
+                "sensitivity": "a sensitivity study runs one point",
+                "hotspot.model": "the two models write different variables and products; run one study per model",
+                "analysis.material_frame": "it adds variables and products; the points of a sweep have the same"}
 
 
 def _markdown_default(value: Any) -> str:
@@ -1077,6 +1090,15 @@ class Boundary(_Block):
 
 
 @dataclass(frozen=True)
+class Shell(_Block):
+    """The radial grid of the pore shell's heat equation (docs/hotspot_shell.md 3.1): ``nodes`` (>= 3) nodes in
+    the mass coordinate, clustered at the pore surface with the exponential ``stretch`` b (> 0)."""
+
+    nodes: int = 16
+    stretch: float = 6.0
+
+
+@dataclass(frozen=True)
 class Hotspot(_Block):
     """Pore-surface temperature model (physics.md section 5).
 
@@ -1086,7 +1108,9 @@ class Hotspot(_Block):
     float in J/kg (> 0) against which the deposited heat E_hs is compared.  source: ``configuration`` (the
     paper's beta_s Rdot, physics.md 5.5: not paid for by the flow) | ``dissipation`` (F2 only: the fraction
     dissipation_fraction in [0, 1] of the solid's dissipation in the finite-rate relaxation, taken out of the
-    flow's energy; docs/energy.md).
+    flow's energy; docs/energy.md).  model: ``closure`` (the algebraic closure of physics.md 5.6) | ``shell``
+    (the heat equation in the pore's solid shell on the radial grid ``shell``, with the thermal-runaway
+    criterion; docs/hotspot_shell.md).
     """
 
     conductivity: float
@@ -1095,16 +1119,20 @@ class Hotspot(_Block):
     energy_budget: str | float = "auto"
     source: str = "configuration"
     dissipation_fraction: float = 1.0
+    model: str = "closure"
+    shell: Shell = Shell()
 
 
 @dataclass(frozen=True)
 class Reaction(_Block):
     """Arrhenius rate (physics.md 6.1): Z (1/s, >= 0), T_activation (K, > 0), prefactor
-    ``gas_mass_fraction`` | ``solid_mass_fraction``."""
+    ``gas_mass_fraction`` | ``solid_mass_fraction``; heat (J/kg, >= 0): the heat of reaction released in the
+    pore shell (hotspot.model shell only; docs/hotspot_shell.md 2.3)."""
 
     Z: float
     T_activation: float
     prefactor: str
+    heat: float = 5.68e6
 
 
 @dataclass(frozen=True)
@@ -1159,10 +1187,12 @@ class Probe(_Block):
 
 @dataclass(frozen=True)
 class Analysis(_Block):
-    """Ignition thresholds ``T_ig`` (K; positive, strictly increasing) and the probe."""
+    """Ignition thresholds ``T_ig`` (K; positive, strictly increasing), the probe, and ``material_frame``: also
+    accumulate the residence statistics along the solid's path (carried with the solid mass; physics.md 6.8)."""
 
     T_ig: tuple[float, ...]
     probe: Probe
+    material_frame: bool = False
 
 
 @dataclass(frozen=True)
@@ -1692,6 +1722,7 @@ _BUILD = {
     "boundary.left": _build(Side),
     "boundary.right": _build(Side),
     "boundary": _build(Boundary),
+    "hotspot.shell": _build(Shell),
     "hotspot": _build(Hotspot),
     "reaction": _build(Reaction),
     "porosity.field": _build(Field),

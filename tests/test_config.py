@@ -88,6 +88,10 @@ EXTENSIONS = {
     ("hotspot", "source"): "configuration",
     ("hotspot", "dissipation_fraction"): 1.0,
     ("output", "energy_audit"): False,
+    ("hotspot", "model"): "closure",
+    ("hotspot", "shell"): {"nodes": 16, "stretch": 6.0},
+    ("reaction", "heat"): 5.68e6,
+    ("analysis", "material_frame"): False,
 }
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper.yaml"
 

@@ -5,6 +5,9 @@
 - :func:`residence_block`: reflected KDE, quantiles and count of the positive residence times;
 - :func:`mean_interval`: an ensemble mean over realizations with its bootstrap interval and heavy-tail
   diagnostics;
+- :func:`event_block`: the fraction of realizations with an event (thermal runaway) and its Wilson interval;
+- :func:`event_distribution_block`: quantiles and KDE of a per-realization quantity of the events (runaway time,
+  depth);
 
 and the per-realization scalars computed from the solver's exact accumulators that several products use
 (:func:`pooled_exceedance`, :func:`rate_integral`, :func:`residence_time`).
@@ -68,13 +71,72 @@ def residence_block(values, name, T_ig):
             grid[j] = stats.kde_grid(v, 100, positive=True)
             pdf[j], cdf[j] = stats.reflected_kde_pdf_cdf(v, grid[j])
             quant[j] = np.quantile(v, QUANTILES)
-    what = "total" if name == "time_above" else "longest contiguous"
+    what = "total" if name.startswith("time_above") else "longest contiguous"
+    if name.endswith(MATERIAL_SUFFIX):
+        what += " (material frame: along the solid's path)"
     return {
         f"{name}_grid": (("T_ig", "tau_point"), grid, {"units": "s", "long_name": f"{what} time above T_ig: KDE points"}),
         f"{name}_pdf": (("T_ig", "tau_point"), pdf, {"units": "s-1", "long_name": f"{what} time above T_ig (> 0): reflected KDE density"}),
         f"{name}_cdf": (("T_ig", "tau_point"), cdf, {"units": "1", "long_name": f"{what} time above T_ig (> 0): reflected KDE CDF"}),
         f"{name}_quantile": (("T_ig", "quantile"), quant, {"units": "s", "long_name": f"quantiles of the {what} time above T_ig (> 0)"}),
         f"{name}_n": (("T_ig",), count, {"units": "1", "long_name": f"number of (cell, realization) pairs with {what} time above > 0"}),
+    }
+
+
+#: the suffix of the products of the material-frame accumulators (physics.md 6.8)
+MATERIAL_SUFFIX = "_material"
+#: least number of events for a KDE of their distribution (a bandwidth needs a spread)
+KDE_MIN_EVENTS = 2
+
+
+def event_block(flags, name, what):
+    """``P_<name>``: the fraction of the realizations whose ``flags`` (n,) are set (1) with its Wilson 95 %
+    interval (stats.wilson_interval), and ``n_<name>`` the count; NaN for no realizations."""
+    f = np.asarray(flags)
+    n = int(f.size)
+    k = int((f == 1).sum())
+    lo, hi = stats.wilson_interval(k, n)
+    p = k / n if n else np.nan
+    return {
+        f"P_{name}": ((), p, {"units": "1", "long_name": f"fraction of the realizations that did not fail in which {what}",
+                              "ancillary_variables": f"P_{name}_lo P_{name}_hi n_{name}",
+                              "comment": "k/n over the realizations that did not fail (failed ones excluded and "
+                                         "counted in n_failed, physics.md 6.7)"}),
+        f"P_{name}_lo": ((), lo, {"units": "1", "long_name": f"Wilson 95 % interval of P_{name}, lower"}),
+        f"P_{name}_hi": ((), hi, {"units": "1", "long_name": f"Wilson 95 % interval of P_{name}, upper"}),
+        f"n_{name}": ((), k, {"units": "1", "long_name": f"number of realizations in which {what}"}),
+    }
+
+
+def event_distribution_block(values, name, units, what, points=100):
+    """The distribution of a quantity of the events, ``values`` (n,) per realization (NaN: no event there):
+    ``<name>_quantile`` (QUANTILES), ``<name>_n`` and, with at least :data:`KDE_MIN_EVENTS` events, the KDE
+    ``<name>_pdf`` / ``_cdf`` on the points ``<name>_grid`` (dimension ``<name>_point``), reflected at 0
+    (stats.reflected_kde_pdf_cdf) when every value is >= 0, else the plain Gaussian KDE (stats.kde_pdf_cdf), with
+    the ksdensity bandwidth ``<name>_bandwidth``; NaN where there are fewer events."""
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    n = v.size
+    grid = pdf = cdf = np.full(points, np.nan)
+    h = np.nan
+    method = f"fewer than {KDE_MIN_EVENTS} events: no KDE"
+    if n >= KDE_MIN_EVENTS:
+        positive = bool((v >= 0).all())
+        h = stats.ksdensity_bandwidth(v)
+        grid = stats.kde_grid(v, points, positive=positive)
+        pdf, cdf = (stats.reflected_kde_pdf_cdf if positive else stats.kde_pdf_cdf)(v, grid)
+        method = ("Gaussian KDE reflected at 0" if positive else "Gaussian KDE") + \
+            ", h = MAD/0.6745 (4/(3N))^(1/5) (MATLAB ksdensity default)"
+    quant = np.quantile(v, QUANTILES) if n else np.full(QUANTILES.size, np.nan)
+    dim = (f"{name}_point",)
+    inv = f"{units}-1" if units != "1" else "1"
+    return {
+        f"{name}_quantile": (("quantile",), quant, {"units": units, "long_name": f"quantiles of {what} over the events"}),
+        f"{name}_n": ((), n, {"units": "1", "long_name": f"number of events with a {what}"}),
+        f"{name}_grid": (dim, grid, {"units": units, "long_name": f"{what}: KDE points"}),
+        f"{name}_pdf": (dim, pdf, {"units": inv, "long_name": f"{what}: KDE density over the events", "comment": method}),
+        f"{name}_cdf": (dim, cdf, {"units": "1", "long_name": f"{what}: KDE CDF over the events", "comment": method}),
+        f"{name}_bandwidth": ((), h, {"units": units, "long_name": f"{what}: KDE bandwidth (MATLAB ksdensity rule)"}),
     }
 
 

@@ -47,14 +47,17 @@ from ..errors import BadInput, check_failed_fraction
 from .front import first_bed_cell, front_levels, front_peak, front_position, window_half_cells
 from ..run.netcdf import global_attrs
 from ..run.parameters import energy_budget, probe_frame
-from .blocks import (BED, FRAME_NOTE, QUANTILES, kde_block, mean_interval, pooled_exceedance, rate_integral,
-                     residence_block)
+from .blocks import (BED, FRAME_NOTE, MATERIAL_SUFFIX, QUANTILES, event_block, event_distribution_block, kde_block,
+                     mean_interval, pooled_exceedance, rate_integral, residence_block)
 
 PROBE_OFFSETS = np.arange(-2, 3)
 REQUIRED_FIELDS = FRAME_FIELDS
 REQUIRED_VARS = ("status", "time_above", "longest_above", "T_ps_max", "E_hs_max", "energy_budget_exceeded",
                  "alpha_s_initial", "rejections",
                  "sigma", "T_ps_time_integral", "rate_time_integral", "bed_time")
+#: the variables the chunk files hold when the config asks for them (pipeline/run/netcdf.py writes them)
+SHELL_VARS = ("runaway", "runaway_time", "runaway_depth", "shell_audit_residual")
+MATERIAL_VARS = ("material_time_above", "material_T_ps_max", "material_rate_time_integral")
 #: HDF5 chunk cache per variable of the chunk files a reduction opens: none.  netCDF's default (64 MiB per
 #: variable, kept while the file is open) grew the reduction by about 80 MB per paper chunk file, and even
 #: 1 MiB kept about 3 MB per file; a reduction reads every disk chunk (one realization of one variable) whole
@@ -107,6 +110,12 @@ def _check_inputs(cfg, ds, sigma_index):
     missing = [v for v in REQUIRED_VARS if v not in ds.variables]
     if missing:
         raise BadInput(f"these are not hotspots chunk files: {', '.join(missing)} missing")
+    for key, wanted, names in (("hotspot.model", cfg.hotspot.model == "shell", SHELL_VARS),
+                               ("analysis.material_frame", cfg.analysis.material_frame, MATERIAL_VARS)):
+        missing = [v for v in names if v not in ds.variables]
+        if wanted and missing:
+            raise BadInput(f"{key}: the config asks for {', '.join(missing)}, which the chunk files lack; rerun the "
+                           "chunks")
     sig = cfg.porosity.sigma[sigma_index]
     if not np.isclose(float(ds.sigma), sig):
         raise BadInput(f"chunk files hold sigma = {float(ds.sigma):g}, config sigma[{sigma_index}] = {sig:g}")
@@ -245,6 +254,56 @@ def _accumulator_products(cfg, ds, ok_idx, T_ig) -> dict:
     return data
 
 
+def _material_products(cfg, ds, ok_idx, T_ig) -> dict:
+    """The residence products of the material-frame accumulators (analysis.material_frame, physics.md 6.8): the
+    estimators of the Eulerian ones (:func:`_accumulator_products`) on the values carried with the solid, named
+    ``<eulerian name>_material``."""
+    ta = _gather(ds, "material_time_above", ok_idx, ("realization", "x", "T_ig"))
+    tmax = _gather(ds, "material_T_ps_max", ok_idx, ("realization", "x"))
+    rint = _gather(ds, "material_rate_time_integral", ok_idx, ("realization", "x"))
+    m = MATERIAL_SUFFIX
+    note = ("material frame: the accumulator carried with the solid mass, at t_end the solid-mass average over each "
+            f"cell of what its solid accumulated along its path; sources counted in {BED}")
+    data = {}
+    data.update(mean_interval((ta > 0).mean(axis=1), "fraction_any_above" + m, "1",
+                              "fraction of the cells whose solid spent any time above T_ig along its path",
+                              "per realization the fraction of the cells with material_time_above > 0; " + note))
+    data.update(residence_block(ta, "time_above" + m, T_ig))
+    data.update(mean_interval(rate_integral(rint, cfg.dx, axis=1), "rate_integral" + m, "m",
+                              "integral along x of the time integral of the reaction rate along the solid's path",
+                              "per realization sum_x dx material_rate_time_integral; " + note))
+    data.update(mean_interval(np.nanmax(tmax, axis=1), "peak_T_ps" + m, "K",
+                              "peak T_ps a realization's solid has seen (maximum over cells of material_T_ps_max)",
+                              note))
+    data["rate_time_integral" + m] = (("x",), rint.mean(axis=0), {
+        "units": "1", "long_name": "ensemble mean of the time integral of the rate along the path of each cell's solid",
+        "cell_methods": "time: sum realization: mean", "comment": note})
+    data["T_ps_max_mean" + m] = (("x",), tmax.mean(axis=0), {
+        "units": "K", "long_name": "ensemble mean of the peak T_ps each cell's solid has seen",
+        "cell_methods": "time: maximum realization: mean", "comment": note})
+    return data
+
+
+def _runaway_products(cfg, ds, ok_idx) -> dict:
+    """P_runaway with its Wilson interval and the distributions of the runaway time and depth over the realizations
+    that did not fail and ran away (hotspot.model shell; docs/hotspot_shell.md 4, physics.md 6.8)."""
+    flag = _gather(ds, "runaway", ok_idx, ("realization",))
+    time = _gather(ds, "runaway_time", ok_idx, ("realization",))
+    depth = _gather(ds, "runaway_depth", ok_idx, ("realization",))
+    ran = flag == 1
+    time, depth = np.where(ran, time, np.nan), np.where(ran, depth, np.nan)
+    data = event_block(flag, "runaway", "a pore shell ran away (thermal runaway) before t_end")
+    data.update(event_distribution_block(time, "runaway_time", "s", "runaway time"))
+    data.update(event_distribution_block(depth, "runaway_depth", "m", "runaway depth below the first bed face"))
+    data["runaway_time_samples"] = (("realization_ok",), time, {"units": "s", "long_name": "runaway time per realization that did not fail (NaN: no runaway)"})
+    data["runaway_depth_samples"] = (("realization_ok",), depth, {"units": "m", "long_name": "runaway depth per realization that did not fail (NaN: no runaway)"})
+    residual = _gather(ds, "shell_audit_residual", ok_idx, ("realization",))
+    data["shell_audit_residual_max"] = ((), float(np.max(np.abs(residual))) if residual.size else np.nan, {
+        "units": "1", "long_name": "largest |shell_audit_residual| over the realizations that did not fail",
+        "comment": "relative residual of each run's shell heat balance (input + reaction - outflow = content)"})
+    return data
+
+
 def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int, files=None) -> xr.Dataset:
     """All per-sigma products from a (lazy) chunk dataset of one sigma (:func:`open_chunks`).
 
@@ -277,6 +336,10 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int, files=None) -> xr.Data
     probe, i_h, x_front, a_comp = _probe_products(cfg, fs, x, k_h, T_ig)
     data.update(probe)
     data.update(_accumulator_products(cfg, ds, ok_idx, T_ig))
+    if cfg.analysis.material_frame:
+        data.update(_material_products(cfg, ds, ok_idx, T_ig))
+    if cfg.hotspot.model == "shell":
+        data.update(_runaway_products(cfg, ds, ok_idx))
     a0 = _gather(ds, "alpha_s_initial", ok_idx, ("realization", "x"))
     # counts and the heterogeneity measures
     data["n_realizations"] = ((), n_total, {"units": "1", "long_name": "realizations run"})
@@ -305,7 +368,8 @@ def reduce_dataset(cfg, ds: xr.Dataset, sigma_index: int, files=None) -> xr.Data
               "realization_ok": ("realization_ok", ds.realization.values[ok_idx],
                                  {"units": "1", "long_name": "realization index (within its sigma) of each realization that did not fail"})}
     out = xr.Dataset(data, coords=coords, attrs=global_attrs(cfg, f"hotspots products, sigma = {sig:g}"))
-    out = out.set_coords([v for v in ("time_above_grid", "longest_above_grid") if v in out])
+    out = out.set_coords([v for v in ("time_above_grid", "longest_above_grid", "time_above" + MATERIAL_SUFFIX + "_grid",
+                                      "runaway_time_grid", "runaway_depth_grid") if v in out])
     out.attrs.update({
         "pooled_statistics": f"time-weighted over every time step (exact per-step accumulators); {BED}",
         "bed_material": f"every statistic counts only bed material: {BED}; frame statistics per saved frame, "

@@ -7,7 +7,8 @@ import xarray as xr
 from ..errors import BadInput
 from ..run.netcdf import global_attrs
 
-SUMMARY_EXCLUDE_DIMS = {"x", "t", "probe_T_grid", "front_T_grid", "tau_point", "realization_ok", "offset", "failed"}
+SUMMARY_EXCLUDE_DIMS = {"x", "t", "probe_T_grid", "front_T_grid", "tau_point", "realization_ok", "offset", "failed",
+                        "runaway_time_point", "runaway_depth_point"}
 
 
 def summarize(cfg, files) -> xr.Dataset:

@@ -21,7 +21,7 @@ from ..provenance import provenance
 from .checkpoints import reach
 from ..config import AUDIT_FIELDS, OUTPUT_FIELDS
 from .fields import describe_bed
-from .parameters import energy_budget, initial_relaxation_time
+from .parameters import cell_centres, energy_budget, initial_relaxation_time
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -56,7 +56,7 @@ BED_RULE = f"inflow_fraction < {S.BED_FRACTION:g}"
 # exact quantities (per-step accumulators, per-realization diagnostics) are stored as float64 whatever
 # output.dtype says; output.dtype applies to the sampled frames only
 EXACT_VARS = ("time_above", "longest_above", "T_ps_max", "T_ps_time_integral", "rate_time_integral", "bed_time",
-              "alpha_s_initial")
+              "alpha_s_initial", "material_time_above", "material_T_ps_max", "material_rate_time_integral")
 # CF flag_meanings of ``status``: one blank-separated word per value of state.STATUS_REASONS
 STATUS_WORDS = ("ok", "alpha_s_out_of_range", "inadmissible_pressure", "non_finite_state", "time_step_collapsed")
 assert len(STATUS_WORDS) == len(S.STATUS_REASONS)
@@ -189,7 +189,12 @@ def run_variables(cfg, out):
                         {"units": "s", "long_name": f"time the cell held bed material ({BED_RULE})",
                          "comment": "sum of dt over the steps that end with bed material in the cell",
                          "cell_methods": "time: sum"})
+    if cfg.analysis.material_frame:
+        data.update(material_variables(out))
     data.update(diagnostic_variables(cfg, out, ("realization",)))
+    if cfg.hotspot.model == "shell":
+        data.update(runaway_variables(cfg, out, ("realization",)))
+        data.update(shell_audit_variables(out, ("realization",)))
     if cfg.output.energy_audit:
         from .audit import audit_variables
 
@@ -200,6 +205,104 @@ def run_variables(cfg, out):
         if cfg.hotspot.source == "dissipation":
             data["energy_budget_exceeded"] = dissipation_budget_flag(audit, data["energy_budget_exceeded"])
     return data
+
+
+#: how the material-frame accumulators are carried (solver/integrate.py, material = 1; physics.md 6.8)
+MATERIAL_RULE = ("carried with the solid mass like a conserved scalar (advected with the solid's mass flux), so "
+                 "the value of a cell at t_end is the solid-mass average over the cell of what its pieces of solid "
+                 "accumulated along their paths; sources counted only where the cell holds bed material "
+                 f"({BED_RULE}), as in the Eulerian accumulators")
+
+
+def material_variables(out):
+    """The material-frame accumulators (analysis.material_frame): the residence statistics of the solid's own path
+    (physics.md 6.8), beside the Eulerian ones of the cell."""
+    return {
+        "material_time_above": (("realization", "x", "T_ig"), np.transpose(out["material_time_above"], (2, 1, 0)),
+                                {"units": "s", "long_name": "time with T_ps > T_ig accumulated along the solid's path "
+                                                            "(material frame), at t_end", "comment": MATERIAL_RULE,
+                                 "cell_methods": "time: sum"}),
+        "material_T_ps_max": (("realization", "x"), out["material_T_ps_max"].T,
+                              {"units": "K", "long_name": "peak T_ps the cell's solid has seen along its path (material "
+                                                          "frame; solid-mass average of the pieces' peaks), at t_end",
+                               "comment": MATERIAL_RULE, "cell_methods": "time: maximum"}),
+        "material_rate_time_integral": (("realization", "x"), out["material_rate_int"].T,
+                                        {"units": "1", "long_name": "time integral of the Arrhenius rate along the "
+                                                                    "solid's path (material frame), at t_end",
+                                         "comment": MATERIAL_RULE, "cell_methods": "time: sum"}),
+    }
+
+
+#: runaway flag (docs/hotspot_shell.md 4) as the files state it
+RUNAWAY_WORDS = "no_runaway runaway"
+
+
+def runaway_record(cfg, out):
+    """(flag int8, time s, cell, x m, depth m) per realization from the solver's runaway record: the first step
+    whose start state has run away (docs/hotspot_shell.md 4), in the interior cell ``runaway_cell``, with the bed
+    starting at ``runaway_bed_start`` then.  x is the cell centre, depth the distance from the left face of the
+    first bed cell to it, ``(cell - bed_start + 1/2) dx``; NaN (time, x, depth) and 0 (flag) where the realization
+    never ran away."""
+    cell = np.asarray(out["runaway_cell"], dtype=np.int64)
+    start = np.asarray(out["runaway_bed_start"], dtype=np.int64)
+    ran = cell >= 0
+    centres = cell_centres(cfg)
+    x = np.where(ran, centres[np.clip(cell, 0, centres.size - 1)], np.nan)
+    depth = np.where(ran, x - start * cfg.dx, np.nan)
+    time = np.where(ran, np.asarray(out["runaway_time"], dtype=np.float64), np.nan)
+    return ran.astype(np.int8), time, cell, x, depth
+
+
+def runaway_variables(cfg, out, dims):
+    """The per-realization runaway record of the shell model (hotspot.model: shell)."""
+    flag, time, cell, x, depth = runaway_record(cfg, out)
+    rule = ("thermal runaway of the pore shell (docs/hotspot_shell.md 4): the conduction-reaction operator of the "
+            "shell's present state has a growing mode and the surface layer heats with the source off; evaluated "
+            "on the state at the start of every step, in every interior cell")
+    return {
+        "runaway": (dims, flag, {"long_name": "1 if some cell's pore shell ran away before t_end", "units": "1",
+                                 "flag_values": np.array([0, 1], dtype=np.int8), "flag_meanings": RUNAWAY_WORDS,
+                                 "comment": rule}),
+        "runaway_time": (dims, time, {"long_name": "start time of the first step whose start state had run away "
+                                                   "(NaN: never)", "units": "s", "comment": rule}),
+        "runaway_cell": (dims, cell, {"long_name": "interior cell index where the shell first ran away (-1: never)",
+                                      "units": "1"}),
+        "runaway_x": (dims, x, {"long_name": "cell centre of the first runaway (NaN: never)", "units": "m"}),
+        "runaway_depth": (dims, depth, {"long_name": "distance from the left face of the first cell holding bed "
+                                                     "material at the runaway time to the centre of the runaway cell "
+                                                     "(NaN: never)", "units": "m",
+                                        "comment": f"(runaway_cell - first bed cell + 1/2) dx, bed material where "
+                                                   f"{BED_RULE}: the depth into the bed, measured from the interface "
+                                                   "with the material injected through the piston face (negative: "
+                                                   "the runaway cell held injected material)"}),
+    }
+
+
+def shell_audit_variables(out, dims):
+    """The heat balance of the pore shells (hotspot.model: shell): what went in, what the reaction released, what
+    they hold at t_end and what the solid carried out through the boundary faces, and its relative residual."""
+    inp, rea = np.asarray(out["shell_heat_input"], float), np.asarray(out["reaction_heat"], float)
+    content, outflow = np.asarray(out["shell_heat_content"], float), np.asarray(out["shell_heat_outflow"], float)
+    residual = (content - inp - rea + outflow) / np.maximum(inp, np.finfo(np.float64).tiny)
+    per = "per unit cross-section: summed over the cells (times dx)"
+    return {
+        "shell_heat_input": (dims, inp, {"long_name": "hot-spot heat put into the pore shells, summed over the steps",
+                                         "units": "J m-2", "comment": per}),
+        "reaction_heat": (dims, rea, {"long_name": "reaction heat released in the pore shells, summed over the steps",
+                                      "units": "J m-2", "comment": per}),
+        "shell_heat_content": (dims, content, {"long_name": "heat held by the pore shells at t_end, sum over cells of "
+                                                            "alpha_s rho_s cv sum_k w_k theta_k dx", "units": "J m-2",
+                                               "comment": "theta_k: excess of shell node k over the core temperature, "
+                                                          "w_k its mass weight (docs/hotspot_shell.md 3.2)"}),
+        "shell_heat_outflow": (dims, outflow, {"long_name": "shell heat carried out of the domain by the solid through "
+                                                            "the two boundary faces (positive out)", "units": "J m-2"}),
+        "shell_audit_residual": (dims, residual, {"long_name": "relative residual of the shell heat balance, "
+                                                              "(shell_heat_content - shell_heat_input - reaction_heat "
+                                                              "+ shell_heat_outflow) / shell_heat_input",
+                                                  "units": "1",
+                                                  "comment": "divided by max(shell_heat_input, the smallest normal "
+                                                             "float64); round-off for a conservative shell transport"}),
+    }
 
 
 def dissipation_budget_flag(audit, old):

@@ -41,6 +41,10 @@ def solver_params(cfg) -> Params:
         flow=S.FLOW_CODES[cfg.model.flow], mu_acc=float(cfg.model.mu_acc),
         inv_tau=(1.0 / cfg.model.tau) if cfg.model.tau else 0.0,
         source=S.SOURCE_CODES[cfg.hotspot.source], f_diss=float(cfg.hotspot.dissipation_fraction),
+        shell=S.HOTSPOT_MODELS[cfg.hotspot.model], shell_nodes=int(cfg.hotspot.shell.nodes),
+        shell_stretch=float(cfg.hotspot.shell.stretch),
+        heat=float(cfg.reaction.heat) if cfg.hotspot.model == "shell" else 0.0,  # released in the shell only
+        material=int(cfg.analysis.material_frame),
     )
 
 
