@@ -38,7 +38,7 @@ from pathlib import Path
 
 from .codehash import code_hash
 from .config import DEFAULTS_FILE, ConfigError, _merge, config_from_dict, yaml_load
-from .figures.names import FIGURES, SWEEP_FIGURES  # noqa: F401  (re-exported to the Snakefile)
+from .figures.names import FIGURES, SWEEP_FIGURES, study_figures, sweep_figures_of  # noqa: F401  (re-exported)
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_STUDY = Path(DEFAULTS_FILE)  # the built-in defaults (a packaged copy in a non-editable install)
@@ -248,6 +248,10 @@ class Plan:
             self.points = [Point(f"{self.out}/point_{n:03d}", p) for n, p in enumerate(cfg.points())]
         self.by_dir = {p.dir: p for p in self.points}
         self._stages: dict[tuple[str, str], str] = {}
+        #: the figure files of every point and of the sweep (the keys that add figures cannot be swept, so every
+        #: point has the same)
+        self.figures = study_figures(cfg)
+        self.sweep_figures = sweep_figures_of(cfg)
 
     @property
     def point_dirs(self) -> list[str]:
@@ -274,10 +278,10 @@ class Plan:
         out = []
         for p in self.points:
             out.append(f"{p.dir}/products/summary.nc")
-            out += [f"{p.dir}/figures/{name}" for name in FIGURES]
+            out += [f"{p.dir}/figures/{name}" for name in self.figures]
         if self.sweep is not None:
             out.append(f"{self.out}/products/summary.nc")
-            out += [f"{self.out}/figures/{name}" for name in SWEEP_FIGURES]
+            out += [f"{self.out}/figures/{name}" for name in self.sweep_figures]
         return out
 
     def chunk_mem_mb(self, pdir: str) -> int:

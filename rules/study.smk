@@ -82,7 +82,7 @@ rule figures:
         summary="{pdir}/products/summary.nc",
         products=lambda w: P.product_files(w.pdir),
     output:
-        [report(f"{{pdir}}/figures/{name}", category="Figures", caption=CAPTION) for name in FIGURES],
+        [report(f"{{pdir}}/figures/{name}", category="Figures", caption=CAPTION) for name in P.figures],
     log:
         "{pdir}/logs/figures.log",
     params:
@@ -120,7 +120,7 @@ if P.sweep is not None:
             summary=f"{OUT}/products/summary.nc",
             points=P.point_summaries(),
         output:
-            [report(f"{OUT}/figures/{name}", category="Sweep", caption=CAPTION) for name in SWEEP_FIGURES],
+            [report(f"{OUT}/figures/{name}", category="Sweep", caption=CAPTION) for name in P.sweep_figures],
         log:
             f"{OUT}/logs/figures_sweep.log",
         params:

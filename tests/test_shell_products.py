@@ -202,6 +202,7 @@ def _shell_chunks(cfg, sigma_index):
     ds["runaway_time"] = ("realization", np.where(ran, (r + 1) * 1e-6, np.nan))
     ds["runaway_depth"] = ("realization", np.where(ran, (r + 1) * 1e-5, np.nan))
     ds["shell_audit_residual"] = ("realization", np.where(r % 2, 1e-15, -3e-15))
+    ds["time_above"][..., 1] = 0.5 * ds["time_above"][..., 0]  # time above both thresholds (Fig. 9 draws 650 K)
     ds["material_time_above"] = ds["time_above"]
     ds["material_T_ps_max"] = ds["T_ps_max"]
     ds["material_rate_time_integral"] = ds["rate_time_integral"]
@@ -322,3 +323,36 @@ def test_shell_products_and_summary_have_no_cf_findings(shell_products):
     write_netcdf(summarize(cfg, products), summary, "float64")
     found = {f.name: _findings(f, tmp) for f in (products[0], summary)}
     assert not any(found.values()), found
+
+
+def test_figures_of_the_shell_and_material_products(shell_products):
+    """The config asks for Fig. 8 and 9 (names.study_figures); Fig. 8 plots P_runaway = 9/38 at each CV_s with its
+    Wilson interval, Fig. 9 the Eulerian and the material CDFs (equal here) of every sigma."""
+    import matplotlib.pyplot as plt
+
+    from pipeline.figures.names import FIGURES, study_figures
+    from pipeline.figures.paper import fig8_runaway, fig9_material_residence, make_figures, open_study
+
+    cfg, products, tmp = shell_products
+    assert study_figures(cfg) == FIGURES + ("fig8_runaway.png", "fig9_material_residence.png")
+    assert study_figures(_cfg()) == FIGURES
+    summary = tmp / "summary.nc"
+    write_netcdf(summarize(cfg, products), summary, "float64")
+    written = make_figures(cfg, summary, products, tmp / "figs")
+    assert [p.name for p in written] == [*study_figures(cfg), "captions.txt"]
+    st = open_study(cfg, summary, products)
+    fig, caption = fig8_runaway(st, tmp / "f8.png")
+    ax_p = fig.axes[0]
+    ys = [line.get_ydata() for line in ax_p.lines if len(line.get_ydata()) == 2]
+    assert any(np.allclose(y, [9 / 38, 9 / 38]) for y in ys), ys
+    lo, hi = _wilson(9, 38)
+    bars = [seg for c in ax_p.collections for seg in c.get_segments()]
+    assert any(np.isclose(seg[0][1], lo) and np.isclose(seg[1][1], hi) for seg in bars)
+    plt.close(fig)
+    fig, _ = fig9_material_residence(st, tmp / "f9.png")
+    solid = [line for line in fig.axes[0].lines if line.get_linestyle() == "-"]
+    dashed = [line for line in fig.axes[0].lines if line.get_linestyle() == "--"]
+    assert len(solid) == len(dashed) == 2
+    for a, b in zip(solid, dashed):
+        np.testing.assert_array_equal(a.get_ydata(), b.get_ydata())
+    plt.close(fig)

@@ -45,7 +45,7 @@ from ..products import front, stats  # noqa: E402
 from ..errors import BadInput, IncompleteOutput  # noqa: E402
 from ..provenance import provenance_line  # noqa: E402
 from .footer import draw_footer  # noqa: E402
-from .names import FIGURES  # noqa: E402  (the file names, in the order of _MAKERS)
+from .names import FIGURES, MATERIAL_FIGURES, RUNAWAY_FIGURES, study_figures  # noqa: E402  (the file names)
 
 __all__ = ["make_figures", "open_study", "FIGURES"]
 
@@ -773,9 +773,148 @@ def convergence_probe(st: Study, path: Path) -> tuple[plt.Figure, str]:
             "realizations (realization order) with Wilson 95 % bands, per sigma")
 
 
+def _cv_errorbar(ax, st, name, color, marker, label, dx=0.0):
+    """A per-sigma estimate ``name`` against CV_s with its ``_lo``/``_hi`` interval (linear axis); whether drawn."""
+    y = st.across(name)
+    if y is None or not _finite(y.values):
+        return False
+    y = y.values.astype(float)
+    lo, hi = st.across(f"{name}_lo"), st.across(f"{name}_hi")
+    yerr = None
+    if lo is not None and hi is not None:
+        yerr = [np.nan_to_num(np.clip(y - lo.values, 0, None)), np.nan_to_num(np.clip(hi.values - y, 0, None))]
+    ax.errorbar(st.cv + dx, y, yerr=yerr, color=color, marker=marker, capsize=3, label=label)
+    return True
+
+
+def _event_cdfs(ax, st, name, scale):
+    """Per sigma the KDE CDF of the events' ``name`` (runaway_time, runaway_depth), or the empirical CDF of the
+    samples where there are fewer than two events; returns the notes of the sigma without events."""
+    empty = []
+    for i, p in enumerate(st.products):
+        n = int(_val(p, f"{name}_n", 0))
+        col = st.colors[i]
+        if n == 0:
+            empty.append(f"σ = {st.sigma[i]:g}: no runaway")
+            continue
+        g, c = p.get(f"{name}_grid"), p.get(f"{name}_cdf")
+        label = f"{st.sig_label(i)}, {n} events"
+        if g is not None and c is not None and _finite(c.values):
+            ax.plot(g.values * scale, c.values, color=col, lw=1.3, label=label + " (KDE)")
+        elif f"{name}_samples" in p:
+            s = np.sort(p[f"{name}_samples"].values[np.isfinite(p[f"{name}_samples"].values)])
+            ax.step(s * scale, np.arange(1, s.size + 1) / s.size, where="post", color=col, label=label + " (empirical)")
+        q = p.get(f"{name}_quantile")
+        if q is not None and np.isfinite(q.values[0]):
+            ax.axvline(float(q.values[0]) * scale, color=col, ls=":", lw=0.8)
+    if empty:
+        _note(ax, "\n".join(empty), y=0.75)
+    ax.set(ylabel="F [-]", ylim=(-0.02, 1.02))
+    ax.grid(alpha=0.3)
+    return empty
+
+
+def fig8_runaway(st: Study, path: Path) -> tuple[plt.Figure, str]:
+    """P[runaway] against CV_s with Wilson intervals, and the distributions of the runaway time and depth."""
+    fig, (ax_p, ax_t, ax_d) = _figure(3, width=5.0)
+    if _cv_errorbar(ax_p, st, "P_runaway", "C3", "o", "P[runaway], Wilson 95 % interval"):
+        k, n_f, n_r = st.across("n_runaway"), st.across("n_failed"), st.across("n_realizations")
+        if k is not None and n_r is not None:
+            used = n_r.values.astype(int) - (n_f.values.astype(int) if n_f is not None else 0)
+            for c, kk, nn, y in zip(st.cv, k.values.astype(int), used, st.across("P_runaway").values):
+                ax_p.annotate(f"{kk}/{nn}", (c, y), textcoords="offset points", xytext=(4, 6), fontsize=7)
+        ax_p.legend(fontsize=8)
+    else:
+        _note(ax_p, "not drawn: P_runaway is not in the products (hotspot.model: closure?)")
+    _single_sigma_xlim(ax_p, st)
+    ax_p.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="P[runaway] [-]", ylim=(-0.02, 1.02),
+             title="fraction of realizations (not failed) that ran away")
+    ax_p.grid(alpha=0.3)
+    _event_cdfs(ax_t, st, "runaway_time", UM)
+    ax_t.set(xlabel="runaway time [µs]", title="runaway time (dotted: median)")
+    _event_cdfs(ax_d, st, "runaway_depth", MM)
+    ax_d.set(xlabel="depth below the first bed face [mm]", title="runaway depth (dotted: median)")
+    for ax in (ax_t, ax_d):
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="lower right")
+    _finish(fig, st, "Fig. 8: thermal runaway of the pore shells", path)
+    return fig, ("Fig. 8: P[runaway] against CV_s with Wilson 95 % intervals (k/n of the realizations that did not "
+                 "fail), and per sigma the CDF of the runaway time and of the runaway depth below the first bed face "
+                 "(reflected KDE; empirical below two events)")
+
+
+def fig9_material_residence(st: Study, path: Path) -> tuple[plt.Figure, str]:
+    """Residence time above T_ig in the material frame (carried with the solid) against the Eulerian one."""
+    fig, (ax_c, ax_f) = _figure(2, width=6.0)
+    j = _pick_threshold(st.T_ig)
+    T = st.T_ig[j] if j is not None else float("nan")
+    drawn = False
+    for i, p in enumerate(st.products):
+        for name, ls, what in (("time_above", "-", "Eulerian (per cell)"),
+                               ("time_above_material", "--", "material frame (along the solid)")):
+            g, c = f"{name}_grid", f"{name}_cdf"
+            if j is None or g not in p or c not in p:
+                continue
+            cdf = p[c].transpose("T_ig", "tau_point").values[j]
+            if not _finite(cdf):
+                continue
+            ax_c.plot(p[g].transpose("T_ig", "tau_point").values[j] * UM, cdf, color=st.colors[i], ls=ls, lw=1.3,
+                      label=f"{st.sig_label(i)}, {what}")
+            drawn = True
+    if not drawn:
+        _note(ax_c, f"no samples: no time above {T:g} K, or no material-frame products")
+    else:
+        ax_c.legend(fontsize=6, loc="lower right")
+    ax_c.set(xlabel=f"total time above T_ig = {T:g} K [µs]", ylabel="F(τ) [-]", ylim=(-0.02, 1.02),
+             title="reflected KDE CDF of τ > 0 (solid: Eulerian, dashed: material frame)")
+    ax_c.set_xlim(left=0)
+    ax_c.grid(alpha=0.3)
+    got = False
+    for name, col, marker, dx, what in (("fraction_any_above", "C0", "o", -0.0005, "Eulerian"),
+                                        ("fraction_any_above_material", "C1", "s", 0.0005, "material frame")):
+        d = st.across(name)
+        if d is None or j is None or "T_ig" not in d.dims:
+            continue
+        y = d.transpose("sigma", "T_ig").values[:, j]
+        lo, hi = (st.across(f"{name}{s}") for s in ("_lo", "_hi"))
+        yerr = None
+        if lo is not None and hi is not None:
+            yerr = [np.nan_to_num(np.clip(y - lo.transpose("sigma", "T_ig").values[:, j], 0, None)),
+                    np.nan_to_num(np.clip(hi.transpose("sigma", "T_ig").values[:, j] - y, 0, None))]
+        ax_f.errorbar(st.cv + dx, y, yerr=yerr, color=col, marker=marker, capsize=3, label=f"{what}, bootstrap 95 %")
+        got = True
+    if got:
+        ax_f.legend(fontsize=8)
+    else:
+        _note(ax_f, "not drawn: fraction_any_above(_material) is not in the products")
+    _single_sigma_xlim(ax_f, st)
+    ax_f.set(xlabel="CV_s = σ / mean α_s [-]", ylabel="fraction of cells with τ > 0 [-]",
+             title=f"cells whose T_ps (or whose solid's) exceeded {T:g} K")
+    ax_f.grid(alpha=0.3)
+    _finish(fig, st, f"Fig. 9: residence time above {T:g} K, material frame vs Eulerian", path)
+    return fig, (f"Fig. 9: total time above T_ig = {T:g} K in the material frame (carried with the solid, dashed) "
+                 "against the Eulerian cell accumulator (solid), reflected-KDE CDFs per sigma, and the fraction of "
+                 "cells with any time above in both frames against CV_s")
+
+
 #: (file name, the function that draws it), in the order of figure_names.FIGURES
 _MAKERS = tuple(zip(FIGURES, (fig3_profiles, fig4_means, fig5_fields, fig6_probe, fig7_residence, convergence_probe),
                     strict=True))
+#: (file name, the function, a product variable that calls for it): drawn when the config asks for the figure
+#: (names.study_figures) or the products hold the variable
+_OPTIONAL_MAKERS = ((RUNAWAY_FIGURES[0], fig8_runaway, "P_runaway"),
+                    (MATERIAL_FIGURES[0], fig9_material_residence, "time_above_material_cdf"))
+
+
+def _makers(st: Study):
+    """The figures of a study: every one of _MAKERS, then the optional ones its config or its data call for."""
+    try:
+        wanted = study_figures(st.cfg)
+    except AttributeError:  # a config object without the keys: the data decide
+        wanted = ()
+    extra = tuple((name, maker) for name, maker, var in _OPTIONAL_MAKERS
+                  if name in wanted or all(var in p for p in st.products))
+    return _MAKERS + extra
 
 
 def _placeholder(st: Study, path: Path, what: str, err: str):
@@ -816,7 +955,8 @@ def make_figures(cfg, summary_path, product_paths, out_dir) -> list[Path]:
     failures = []
     captions = []
     written = []
-    for fname, maker in _MAKERS:
+    makers = _makers(st)
+    for fname, maker in makers:
         path = out / fname
         try:
             fig, cap = maker(st, path)
@@ -834,7 +974,7 @@ def make_figures(cfg, summary_path, product_paths, out_dir) -> list[Path]:
     except OSError as e:
         raise BadInput(f"{out / 'captions.txt'}: {e.strerror}") from None
     written.append(out / "captions.txt")
-    print(f"[hotspots] figures: {len(_MAKERS)} PNG files and captions.txt -> {out}", file=sys.stderr)
+    print(f"[hotspots] figures: {len(makers)} PNG files and captions.txt -> {out}", file=sys.stderr)
     if failures:
         raise IncompleteOutput(failures)
     return written

@@ -123,7 +123,8 @@ def _series(s, var, names, mode):
 
 
 def sweep_figures(cfg, summary_path, out_dir) -> None:
-    """The paper's Fig. 4 (space-time means) and Fig. 6 (probe exceedance) panels against the swept key.
+    """The paper's Fig. 4 (space-time means) and Fig. 6 (probe exceedance) panels against the swept key, and with the
+    shell model P[runaway] with its Wilson interval against it.
 
     Raises :class:`~pipeline.errors.BadInput` when the summary is not a sweep summary or out_dir cannot be made.
     """
@@ -191,4 +192,29 @@ def sweep_figures(cfg, summary_path, out_dir) -> None:
     draw_footer(fig, footer_text(s.attrs))
     fig.savefig(out / probe_png, dpi=110)
     plt.close(fig)
+
+    if cfg.hotspot.model == "shell" or "P_runaway" in s:
+        from ..figures.names import SWEEP_RUNAWAY_FIGURES
+
+        fig, ax = plt.subplots(1, 1, figsize=(6.0, 4.2))
+        if "P_runaway" in s:
+            x, xlabel, series = _series(s, "P_runaway", names, mode)
+            _, _, lo = _series(s, "P_runaway_lo", names, mode)
+            _, _, hi = _series(s, "P_runaway_hi", names, mode)
+            for j, ((tag, y), (_, yl), (_, yh)) in enumerate(zip(series, lo, hi)):
+                for i, sv in enumerate(sig):
+                    yi = y.sel(sigma=sv).values
+                    ax.errorbar(x, yi, yerr=[yi - yl.sel(sigma=sv).values, yh.sel(sigma=sv).values - yi],
+                                color=colors[i], ls=styles[j % 4], marker="o", capsize=2,
+                                label=f"σ = {sv:g}" + (f", {tag}" if tag else ""))
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, "P_runaway is not in the sweep summary", transform=ax.transAxes, ha="center")
+            xlabel = ", ".join(cfg.sweep.keys)
+        ax.set(xlabel=xlabel, ylabel="P[runaway] (Wilson 95 % interval)", ylim=(-0.02, 1.02))
+        ax.grid(alpha=0.3)
+        fig.suptitle(f"thermal runaway of the pore shells against the swept key: {title}", fontsize=9)
+        draw_footer(fig, footer_text(s.attrs))
+        fig.savefig(out / SWEEP_RUNAWAY_FIGURES[0], dpi=110)
+        plt.close(fig)
     print(f"[hotspots] sweep figures -> {out}", file=sys.stderr)
