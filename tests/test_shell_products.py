@@ -141,6 +141,8 @@ def test_runaway_record_by_hand():
     r = run_variables(cfg, out)["shell_audit_residual"][1]
     assert r[0] == pytest.approx(-1.0 / 100.0) and r[1] == pytest.approx(1.0 / 200.0) and r[2] > 1e300
     assert "material_time_above" not in d  # analysis.material_frame is off
+    out["runaway_bed_start"] = np.array([-1, -1, 3], np.int64)  # no bed material anywhere: no depth
+    assert np.isnan(run_variables(cfg, out)["runaway_depth"][1][0])
 
 
 def test_material_accumulators_are_labelled_in_the_order_of_the_eulerian_ones():

@@ -242,13 +242,13 @@ def runaway_record(cfg, out):
     whose start state has run away (docs/hotspot_shell.md 4), in the interior cell ``runaway_cell``, with the bed
     starting at ``runaway_bed_start`` then.  x is the cell centre, depth the distance from the left face of the
     first bed cell to it, ``(cell - bed_start + 1/2) dx``; NaN (time, x, depth) and 0 (flag) where the realization
-    never ran away."""
+    never ran away, NaN depth where no cell held bed material then (bed_start -1)."""
     cell = np.asarray(out["runaway_cell"], dtype=np.int64)
     start = np.asarray(out["runaway_bed_start"], dtype=np.int64)
     ran = cell >= 0
     centres = cell_centres(cfg)
     x = np.where(ran, centres[np.clip(cell, 0, centres.size - 1)], np.nan)
-    depth = np.where(ran, x - start * cfg.dx, np.nan)
+    depth = np.where(ran & (start >= 0), x - start * cfg.dx, np.nan)  # no bed material anywhere: no depth
     time = np.where(ran, np.asarray(out["runaway_time"], dtype=np.float64), np.nan)
     return ran.astype(np.int8), time, cell, x, depth
 
