@@ -8,8 +8,10 @@
 #   per sigma of `mc_sigma`: the same realizations on every grid, physical beds (white noise on 100 um
 #   grains, porosity.field.grain_size; each cell the exact average of the grains over it), so the
 #   per-realization bed and front peaks are compared pathwise between the grids (pipeline/studies/convergence.py).
+# - with the pore-shell model (hotspot.model: shell) at every grid of `shell_cells`, radial resolution of
+#   `shell_nodes` and piston velocity of `shell_velocities`: its peak excess and first runaway.
 # Output: results/convergence/products/convergence.nc (dims cells, flow, rate_factor; mc_cells, sigma,
-# T_ig; quantity, mc_pair) and results/convergence/figures/convergence.png, pathwise.png.
+# T_ig; quantity, mc_pair; shell_velocity, shell_cells, shell_nodes) and results/convergence/figures/convergence.png, pathwise.png.
 study: convergence
 preset: paper
 model:
@@ -45,3 +47,8 @@ convergence:
   mc_realizations: 200
   mc_flows: [kapila, finite_rate]       # the flows of the Monte Carlo part
   deterministic: true                   # false: the Monte Carlo part only (configs/pathwise.yaml)
+  # the pore-shell model (hotspot.model: shell, docs/hotspot_shell.md 8), F2 at the configured rate on the uniform
+  # bed: grids x radial nodes x piston velocities (60 m/s: no runaway; 140 m/s: runaway at the wall's reflection)
+  shell_cells: [200, 400, 800]
+  shell_nodes: [8, 16, 32]
+  shell_velocities: [60.0, 140.0]

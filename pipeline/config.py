@@ -498,6 +498,14 @@ KEYS: tuple[Key, ...] = (
     Key("convergence.mc_realizations", _I, "1", 200, lo=1),
     Key("convergence.mc_flows", "names", "1", ["kapila", "finite_rate"], choices=CONVERGENCE_FLOWS, per_item=False,
         expected="a non-empty list of distinct flows from " + ", ".join(CONVERGENCE_FLOWS)),
+    # the pore-shell part (docs/hotspot_shell.md 8): F2 at the configured rate with hotspot.model: shell on every
+    # grid of ``cells`` and at every radial resolution of ``shell_nodes`` (null: no shell part)
+    Key("convergence.shell_nodes", "ints", "1", None, lo=3, null=True,
+        expected="a list of integers >= 3, each twice the previous (or null: no shell part)"),
+    Key("convergence.shell_cells", "ints", "1", None, lo=16, null=True,
+        expected="a list of integers >= 16, each twice the previous (or null: the grids of convergence.cells)"),
+    Key("convergence.shell_velocities", "floats", "m s-1", None, lo=0.0, promote=False, per_item=False, null=True,
+        expected="a list of piston velocities > 0 (m/s; null: the study's boundary.left.velocity)"),
     Key("convergence.deterministic", "bool", "1", True),
 )
 

@@ -234,3 +234,32 @@ def test_monte_carlo_part_applies_the_failure_rule(tmp_path, monkeypatch):
     cfg, _ = load_study(tmp_path / "c.yaml", ["monte_carlo.max_failed_fraction=0.1"])  # 1 of 8 > 0.1
     with pytest.raises(NumericalFailure, match="1 of 8 realizations failed in the convergence study"):
         mc_row(cfg, 32, "kapila", 0.02, 8)
+
+
+def test_shell_part_runs_every_grid_node_count_and_velocity(tmp_path):
+    """The pore-shell part: one run per (velocity, grid, radial nodes); 200 m/s drives the shells into runaway on
+    every grid and resolution, 60 m/s on none; the finest-pair changes are those of the stored excess; with the
+    study on the shell model the Monte Carlo part reports P[runaway] with its Wilson interval (scipy's binomtest)."""
+    text = (TINY.replace("analysis:", "hotspot: {model: shell}\nanalysis:")
+            .replace("  mc_realizations: 8\n", "  mc_realizations: 8\n  deterministic: false\n  shell_cells: [32, 64]\n"
+                     "  shell_nodes: [4, 8]\n  shell_velocities: [60.0, 200.0]\n"))
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(text)
+    out = tmp_path / "convergence.nc"
+    assert main(["convergence", str(cfg), "-o", str(out)]) == 0
+    ds = xr.open_dataset(out)
+    assert ds.shell_excess.dims == ("shell_velocity", "shell_cells", "shell_nodes")
+    assert list(ds.shell_nodes.values) == [4, 8] and list(ds.shell_velocity.values) == [60.0, 200.0]
+    t_run = ds.shell_runaway_time
+    assert np.isnan(t_run.sel(shell_velocity=60.0)).all()
+    assert np.isfinite(t_run.sel(shell_velocity=200.0)).all() and (t_run.sel(shell_velocity=200.0) > 0).all()
+    e = ds.shell_excess.values
+    np.testing.assert_allclose(ds.shell_excess_change_finest_grid.values, (e[:, -1] - e[:, -2]) / e[:, -1], rtol=1e-5)
+    np.testing.assert_allclose(ds.shell_excess_change_finest_nodes.values, (e[:, :, -1] - e[:, :, -2]) / e[:, :, -1],
+                               rtol=1e-5)
+    n = 8 - ds.mc_failed.values
+    k = np.rint(ds.P_runaway.values * n).astype(int)
+    np.testing.assert_allclose(k / n, ds.P_runaway.values)
+    for kk, nn, lo, hi in zip(k.ravel(), n.ravel(), ds.P_runaway_lo.values.ravel(), ds.P_runaway_hi.values.ravel()):
+        ci = scipy.stats.binomtest(int(kk), int(nn)).proportion_ci(method="wilson")
+        assert lo == pytest.approx(ci.low, abs=1e-12) and hi == pytest.approx(ci.high, abs=1e-12)

@@ -40,27 +40,29 @@ def _translating(cells, u=100.0, t_end=40e-6):
 
 def test_translating_state_material_time_is_the_time_since_entry():
     """u = 100 m/s for 40 us: the material that entered through x = 0 at time t - x/u has been above 250 K
-    (T_c = 300 K everywhere) for x/u; the Eulerian time above is t_end in every cell.  Donor cell is first order:
-    its steady profile is (j + 1) dx/u against the exact cell average (j + 1/2) dx/u, so the error is dx/(2u)
-    where the profile has settled, and halves with dx."""
+    (T_c = 300 K everywhere) for x/u; the Eulerian time above is t_end in every cell.  The transport is second
+    order (a linear profile is transported exactly) except in the inflow cell, which has no slope: there the
+    error is dx/(2u); further in, the carried time is exact to within one time step (the step's source is
+    added after its transport).  A donor cell would be off by dx/(2u) everywhere."""
     u, t_end = 100.0, 40e-6
-    errors = []
     for cells in (100, 200):
         cfg = _translating(cells, u, t_end)
         out = _solve(cfg, material=1)
         assert out["status"][0] == 0
+        dt = t_end / out["steps"][0]
         x = (np.arange(cells) + 0.5) * cfg.dx
         eul = out["time_above"][0, :, 0]
         mat = out["material_time_above"][0, :, 0]
         np.testing.assert_allclose(eul, t_end, rtol=1e-12)
         settled = x < 0.5 * u * t_end
-        err = np.abs(mat[settled] - x[settled] / u)
-        assert err.max() <= 0.5 * cfg.dx / u * (1 + 1e-6)
-        errors.append(err.max())
-        # material that was in the domain from the start (x > u t + a diffusion width) has the whole run
-        far = x > u * t_end + 8 * np.sqrt(u * t_end * cfg.dx)
+        err = np.abs(mat - x / u)
+        assert err[settled].max() <= 0.5 * cfg.dx / u * (1 + 1e-6)
+        inner = settled & (np.arange(cells) >= 10)
+        assert err[inner].max() <= dt < 0.05 * cfg.dx / u
+        # material that was in the domain from the start (x > u t + a few cells) has the whole run
+        far = x > u * t_end + 10 * cfg.dx
         np.testing.assert_allclose(mat[far], t_end, rtol=1e-9)
-    assert errors[1] == pytest.approx(errors[0] / 2, rel=0.05)
+        assert mat.min() > 0 and mat.max() <= t_end * (1 + 1e-12)
 
 
 @pytest.fixture(scope="module")

@@ -112,9 +112,10 @@ def richardson(f, p):
     return float(f[-1] + (f[-1] - f[-2]) / (2.0 ** p - 1.0))
 
 
-def deterministic_config(cfg, cells, flow, rate_factor, cfl=None):
+def deterministic_config(cfg, cells, flow, rate_factor, cfl=None, shell_nodes=None, velocity=None):
     """The uniform-bed (porosity: null) deterministic variant of ``cfg`` at ``cells`` cells, ``flow`` and
-    mu_acc times ``rate_factor`` (F2), with the fields the metrics need."""
+    mu_acc times ``rate_factor`` (F2), with the fields the metrics need; with ``shell_nodes`` the pore-shell model
+    (hotspot.model: shell) on that many radial nodes, with ``velocity`` that piston velocity (m/s)."""
     from ..config import config_from_dict
 
     d = cfg.to_dict()
@@ -127,22 +128,31 @@ def deterministic_config(cfg, cells, flow, rate_factor, cfl=None):
         d["model"]["compaction"]["tau"] = float(cfg.model.tau) / float(rate_factor)
     if cfl is not None:
         d["model"]["cfl"] = float(cfl)
+    if shell_nodes is not None:
+        d["hotspot"]["model"] = "shell"
+        d["hotspot"]["shell"]["nodes"] = int(shell_nodes)
+    if velocity is not None:
+        d["boundary"]["left"]["velocity"] = float(velocity)
     d["output"]["fields"] = ["alpha_s", "p", "T_ps", "T_c", "E_hs"]
     d["output"]["dtype"] = "float64"
     return config_from_dict(d)
 
 
-def deterministic_row(cfg, cells, flow, rate_factor, cfl=None):
-    """Metrics (run_metrics) and wall time of one deterministic run."""
+def deterministic_row(cfg, cells, flow, rate_factor, cfl=None, shell_nodes=None, velocity=None):
+    """Metrics (run_metrics) and wall time of one deterministic run; with ``shell_nodes`` also the shell's first
+    runaway (``runaway_time`` s and ``runaway_x`` m, NaN: none)."""
     import time
 
     from ..run.simulate import deterministic_dataset
 
-    c = deterministic_config(cfg, cells, flow, rate_factor, cfl)
+    c = deterministic_config(cfg, cells, flow, rate_factor, cfl, shell_nodes, velocity)
     t0 = time.perf_counter()
     ds = deterministic_dataset(c)
     m = run_metrics(ds, c.initial.alpha_s, float(c.boundary.left.velocity or 0.0))
     m["wall_time"] = time.perf_counter() - t0
+    if shell_nodes is not None:
+        m["runaway_time"] = float(ds["runaway_time"].values)
+        m["runaway_x"] = float(ds["runaway_x"].values)
     return m
 
 
@@ -188,10 +198,10 @@ def load_study(path, overrides=()):
 
 
 def _det_task(args):
-    cfg_yaml, cells, flow, rf, cfl = args
+    cfg_yaml, cells, flow, rf, cfl, *shell = args
     from ..config import config_from_dict, yaml_load
 
-    return deterministic_row(config_from_dict(yaml_load(cfg_yaml)), cells, flow, rf, cfl)
+    return deterministic_row(config_from_dict(yaml_load(cfg_yaml)), cells, flow, rf, cfl, *shell)
 
 
 def mc_config(cfg, cells, flow, sigma, realizations):
@@ -269,9 +279,16 @@ def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
     frac = pooled_exceedance(ta, out["bed_time"].T[ok])  # (realization, T_ig)
     pooled = frac.mean(axis=0)
     plo, phi = np.array([stats.bootstrap_mean_interval(frac[:, q]) for q in range(T_ig.size)]).T
+    # the shell model's P[runaway] over the realizations that did not fail (NaN under the closure)
+    n_ok = int(ok.sum())
+    k_run = int(np.isfinite(out["runaway_time"][ok]).sum())
+    r_lo, r_hi = stats.wilson_interval(np.array([k_run]), np.array([n_ok]))
+    shell = c.hotspot.model == "shell"
     return dict(P_front=k / max(n, 1), P_front_lo=lo, P_front_hi=hi, P_pooled=pooled, P_pooled_lo=plo,
-                P_pooled_hi=phi, n_ok=int(ok.sum()), n_failed=int((~ok).sum()), T_ig=T_ig,
-                wall_time=float(out["wall_time"]), front_peak=front_peak_, bed_peak=bed_peak)
+                P_pooled_hi=phi, n_ok=n_ok, n_failed=int((~ok).sum()), T_ig=T_ig,
+                wall_time=float(out["wall_time"]), front_peak=front_peak_, bed_peak=bed_peak,
+                P_runaway=k_run / max(n_ok, 1) if shell else np.nan, P_runaway_lo=float(r_lo[0]) if shell else np.nan,
+                P_runaway_hi=float(r_hi[0]) if shell else np.nan)
 
 
 def pathwise_changes(g):
@@ -434,6 +451,54 @@ def _deterministic_part(cfg, study, text, jobs, say):
     return data, coords, cfl_small
 
 
+def _shell_part(cfg, study, text, jobs, say):
+    """The pore-shell variables (shell_velocity, shell_cells, shell_nodes) and their coordinates: F2 at the configured
+    rate with hotspot.model: shell, on the uniform bed, at every grid of ``cells``, radial resolution of
+    ``shell_nodes`` and piston velocity of ``shell_velocities`` (docs/hotspot_shell.md 8): the peak excess (as the
+    deterministic part's), the first runaway, and the relative changes of the excess between the two finest
+    grids and between the two finest radial resolutions (``shell_cells``: the grids, default ``cells``)."""
+    cells = list(study["shell_cells"] or study["cells"])
+    nodes = [int(n) for n in study["shell_nodes"]]
+    vels = [float(v) for v in (study["shell_velocities"] or [cfg.boundary.left.velocity or 0.0])]
+    tasks = [(v, n, k) for v in vels for n in cells for k in nodes]
+    tasks.sort(key=lambda tk: -tk[1] * tk[2])  # the long runs first
+    args = [(text, n, "finite_rate", 1.0, None, k, v) for (v, n, k) in tasks]
+    results = {}
+    for tk, m in zip(tasks, _map(_det_task, args, jobs)):
+        results[tk] = m
+        say(("shell", *tk), {key: m[key] for key in ("excess", "runaway_time", "wall_time")})
+    shape = (len(vels), len(cells), len(nodes))
+    names = {"excess": ("K", "peak T_ps - T_c of the pore-shell model over bed material > 1 mm from the piston face, "
+                             "t >= 4 us (output frames)"),
+             "runaway_time": ("s", "start time of the first step whose start state had run away (NaN: none before "
+                                   "t_end; docs/hotspot_shell.md 4)"),
+             "runaway_x": ("m", "cell centre of the first runaway (NaN: none)"),
+             "wall_time": ("s", "wall time of the run")}
+    arr = {k: np.full(shape, np.nan) for k in names}
+    for a, v in enumerate(vels):
+        for i, n in enumerate(cells):
+            for q, k in enumerate(nodes):
+                for key in names:
+                    arr[key][a, i, q] = results[(v, n, k)][key]
+    dims = ("shell_velocity", "shell_cells", "shell_nodes")
+    data = {f"shell_{k}": (dims, arr[k], {"units": u, "long_name": ln}) for k, (u, ln) in names.items()}
+    e = arr["excess"]
+    grid_change = (e[:, -1, :] - e[:, -2, :]) / e[:, -1, :] if len(cells) > 1 else np.full((len(vels), len(nodes)), np.nan)
+    node_change = (e[:, :, -1] - e[:, :, -2]) / e[:, :, -1] if len(nodes) > 1 else np.full((len(vels), len(cells)), np.nan)
+    data["shell_excess_change_finest_grid"] = (("shell_velocity", "shell_nodes"), grid_change, {
+        "units": "1", "long_name": "relative change of the shell model's excess between the two finest grids"})
+    data["shell_excess_change_finest_nodes"] = (("shell_velocity", "shell_cells"), node_change, {
+        "units": "1", "long_name": "relative change of the shell model's excess between the two finest radial "
+                                   "resolutions"})
+    coords = {"shell_cells": ("shell_cells", np.asarray(cells), {"units": "1", "long_name": "grid cells of the "
+                                                                 "pore-shell runs"}),
+              "shell_nodes": ("shell_nodes", np.asarray(nodes), {"units": "1", "long_name": "radial nodes of the pore "
+                                                                 "shell (hotspot.shell.nodes)"}),
+              "shell_velocity": ("shell_velocity", np.asarray(vels), {"units": "m s-1", "long_name": "piston velocity "
+                                                                      "of the pore-shell runs"})}
+    return data, coords
+
+
 def _monte_carlo_part(cfg, study, text, jobs, say):
     """The Monte Carlo variables (mc_cells, flow, sigma, ...) with the pathwise comparison, and their coordinates."""
     mc_cells = list(study["mc_cells"])
@@ -446,6 +511,7 @@ def _monte_carlo_part(cfg, study, text, jobs, say):
                                                  "P_pooled_hi")}
     n_failed = np.zeros(mshape[:3], dtype=np.int64)
     mc_wall = np.full(mshape[:3], np.nan)
+    runaway = {k: np.full(mshape[:3], np.nan) for k in ("P_runaway", "P_runaway_lo", "P_runaway_hi")}
     g = {q: np.full(mshape[:3] + (R,), np.nan) for q in QUANTITIES}
     mtasks = [(i, j, s, n, flow, sg) for i, n in enumerate(mc_cells) for j, flow in enumerate(flows)
               for s, sg in enumerate(sig)]
@@ -456,6 +522,8 @@ def _monte_carlo_part(cfg, study, text, jobs, say):
             mc[k][i, j, s] = m[k]
         n_failed[i, j, s] = m["n_failed"]
         mc_wall[i, j, s] = m["wall_time"]
+        for k in runaway:
+            runaway[k][i, j, s] = m[k]
         for q in QUANTITIES:
             g[q][i, j, s] = m[q]
     mdims = ("mc_cells", "flow", "sigma", "T_ig")
@@ -470,6 +538,12 @@ def _monte_carlo_part(cfg, study, text, jobs, say):
         data[k] = (mdims, v, {"units": "1", "long_name": ln})
     data["mc_failed"] = (mdims[:3], n_failed, {"units": "1", "long_name": "failed realizations"})
     data["mc_wall_time"] = (mdims[:3], mc_wall, {"units": "s", "long_name": "wall time of the ensemble"})
+    if cfg.hotspot.model == "shell":
+        for k, ln in (("P_runaway", "fraction of the realizations that did not fail whose pore shells ran away "
+                                    "(docs/hotspot_shell.md 4)"),
+                      ("P_runaway_lo", "95 % Wilson interval of P_runaway, lower"),
+                      ("P_runaway_hi", "95 % Wilson interval of P_runaway, upper")):
+            data[k] = (mdims[:3], runaway[k], {"units": "1", "long_name": ln})
     # pathwise: the same realizations on every grid
     qlong = {"bed_peak": "bed peak T_ps: max over the bed (bed material) and every step of T_ps",
              "front_peak": "front-following peak T_ps: max within analysis.probe.front_window of the realization's own "
@@ -556,6 +630,10 @@ def run_study(cfg, study, jobs=1, log=None):
     data, coords, cfl_small = {}, {}, None
     if study["deterministic"]:
         data, coords, cfl_small = _deterministic_part(cfg, study, text, jobs, say)
+    if study.get("shell_nodes"):
+        sdata, scoords = _shell_part(cfg, study, text, jobs, say)
+        data.update(sdata)
+        coords.update(scoords)
     mdata, mcoords = _monte_carlo_part(cfg, study, text, jobs, say)
     data.update(mdata)
     det_flows = list(CONVERGENCE_FLOWS) if study["deterministic"] else []
