@@ -832,8 +832,10 @@ def fig8_runaway(st: Study, path: Path) -> tuple[plt.Figure, str]:
     ax_p.grid(alpha=0.3)
     _event_cdfs(ax_t, st, "runaway_time", UM)
     ax_t.set(xlabel="runaway time [µs]", title="runaway time (dotted: median)")
+    ax_t.set_xlim(0, st.cfg.time.t_end * UM)  # the KDE's tail past t_end is the kernel's, not data
     _event_cdfs(ax_d, st, "runaway_depth", MM)
     ax_d.set(xlabel="depth below the first bed face [mm]", title="runaway depth (dotted: median)")
+    ax_d.set_xlim(right=st.cfg.grid.length * MM)
     for ax in (ax_t, ax_d):
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="lower right")

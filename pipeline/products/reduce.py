@@ -263,7 +263,9 @@ def _material_products(cfg, ds, ok_idx, T_ig) -> dict:
     rint = _gather(ds, "material_rate_time_integral", ok_idx, ("realization", "x"))
     m = MATERIAL_SUFFIX
     note = ("material frame: the accumulator carried with the solid mass, at t_end the solid-mass average over each "
-            f"cell of what its solid accumulated along its path; sources counted in {BED}")
+            f"cell of what its solid accumulated along its path; sources counted in {BED}; the donor-cell transport "
+            "spreads small positive values into cells whose solid never was above (physics.md 6.8), so counts of "
+            "values > 0 exceed the Eulerian ones even where the solid hardly moved")
     data = {}
     data.update(mean_interval((ta > 0).mean(axis=1), "fraction_any_above" + m, "1",
                               "fraction of the cells whose solid spent any time above T_ig along its path",
