@@ -151,6 +151,9 @@ def test_bench_prints_one_json_object(capsys):
     # the F2 variant (model.flow: finite_rate) is timed beside the F0 ones
     assert printed["ns_per_cell_step"]["full_finite_rate"]["1"] > 0 and printed["steps_finite_rate"] > 0
     assert printed["whole_run_finite_rate"]["ns_per_cell_step"]["1"] > 0
+    # the pore-shell model (docs/hotspot_shell.md 8) does not feed back into the flow: the same steps as the closure
+    assert printed["whole_run_shell"]["steps"] == whole["steps"]
+    assert printed["whole_run_shell"]["ns_per_cell_step"]["1"] > 0
     # the chunk job: a run-chunk --timing of the same paper problem, 3 realizations on 16 cells
     job = printed["chunk_job"]
     assert (job["cells"], job["realizations"]) == (16, 3) and job["steps"] == pytest.approx(whole["steps"], rel=0.05)
@@ -167,7 +170,7 @@ def test_bench_prints_one_json_object(capsys):
 #: the kernels compile_kernels builds outside the time loop (the parallel warm-up's two halves), by module
 STANDALONE = {"SC": ("stage_faces", "stage_cells", "relax_all", "fill_ghosts", "conserved_buffers",
                      "primitive_buffers", "face_buffers", "state_divergence"),
-              "I": ("hotspot_step", "_totals", "hotspot_buffers", "record_lanes")}
+              "I": ("hotspot_step", "_totals", "hotspot_buffers", "record_lanes", "transport")}
 # print every solver dispatcher's compiled or loaded signatures and cache statistics, as JSON, on stdout
 _DUMP = ("import json, numba\n"
          "from solver import integrate as I, scheme as SC\n"

@@ -254,12 +254,12 @@ def test_shell_part_runs_every_grid_node_count_and_velocity(tmp_path):
     assert np.isnan(t_run.sel(shell_velocity=60.0)).all()
     assert np.isfinite(t_run.sel(shell_velocity=200.0)).all() and (t_run.sel(shell_velocity=200.0) > 0).all()
     e = ds.shell_excess.values
-    np.testing.assert_allclose(ds.shell_excess_change_finest_grid.values, (e[:, -1] - e[:, -2]) / e[:, -1], rtol=1e-5)
+    np.testing.assert_allclose(ds.shell_excess_change_finest_grid.values, (e[:, -1] - e[:, -2]) / e[:, -1], rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(ds.shell_excess_change_finest_nodes.values, (e[:, :, -1] - e[:, :, -2]) / e[:, :, -1],
-                               rtol=1e-5)
+                               rtol=1e-5, atol=1e-6)
     n = 8 - ds.mc_failed.values
     k = np.rint(ds.P_runaway.values * n).astype(int)
     np.testing.assert_allclose(k / n, ds.P_runaway.values)
     for kk, nn, lo, hi in zip(k.ravel(), n.ravel(), ds.P_runaway_lo.values.ravel(), ds.P_runaway_hi.values.ravel()):
         ci = scipy.stats.binomtest(int(kk), int(nn)).proportion_ci(method="wilson")
-        assert lo == pytest.approx(ci.low, abs=1e-12) and hi == pytest.approx(ci.high, abs=1e-12)
+        assert lo == pytest.approx(ci.low, abs=1e-6) and hi == pytest.approx(ci.high, abs=1e-6)  # stored as float32

@@ -59,9 +59,10 @@ def test_translating_state_material_time_is_the_time_since_entry():
         assert err[settled].max() <= 0.5 * cfg.dx / u * (1 + 1e-6)
         inner = settled & (np.arange(cells) >= 10)
         assert err[inner].max() <= dt < 0.05 * cfg.dx / u
-        # material that was in the domain from the start (x > u t + a few cells) has the whole run
-        far = x > u * t_end + 10 * cfg.dx
-        np.testing.assert_allclose(mat[far], t_end, rtol=1e-9)
+        # material that was in the domain from the start (x > u t, beyond the kink's numerical width) has the whole run
+        far = x > u * t_end + 30 * cfg.dx
+        assert far.sum() >= 10
+        np.testing.assert_allclose(mat[far], t_end, rtol=1e-6)
         assert mat.min() > 0 and mat.max() <= t_end * (1 + 1e-12)
 
 

@@ -208,6 +208,10 @@ def _shell_chunks(cfg, sigma_index):
     ds["material_time_above"] = ds["time_above"]
     ds["material_T_ps_max"] = ds["T_ps_max"]
     ds["material_rate_time_integral"] = ds["rate_time_integral"]
+    # a mean step shorter than every positive time above: the material products' resolution floor (one step)
+    # counts all of them
+    pos = ds["time_above"].values[ds["time_above"].values > 0]
+    ds["steps"] = ("realization", np.full(R, int(np.ceil(cfg.time.t_end / pos.min())) + 1, np.int64))
     return ds
 
 
@@ -358,3 +362,22 @@ def test_figures_of_the_shell_and_material_products(shell_products):
     for a, b in zip(solid, dashed):
         np.testing.assert_array_equal(a.get_ydata(), b.get_ydata())
     plt.close(fig)
+
+
+def test_material_values_below_one_step_do_not_count(tmp_path):
+    """A carried time above below one mean step t_end/steps of its realization is the transport's mixing of a
+    little hot solid into a cell (physics.md 6.8): cells holding only such values are not counted as above, so
+    the counts and the fraction equal the Eulerian ones when the material frame adds nothing but such traces."""
+    cfg = _cfg(**{"hotspot.model": "shell", "analysis.material_frame": "true"})
+    ds = _shell_chunks(cfg, 0)
+    floor = cfg.time.t_end / ds["steps"].values[0]
+    ta = ds["time_above"].values
+    trace = np.where(ta > 0, ta, np.where(np.arange(ta.shape[1])[None, :, None] % 3 == 0, 0.5 * floor, 0.0))
+    assert (trace > 0).sum() > (ta > 0).sum()
+    ds["material_time_above"] = (ds["time_above"].dims, trace)
+    chunk = tmp_path / "c.nc"
+    write_netcdf(ds, chunk, "float64")
+    p = reduce_sigma(cfg, 0, [chunk])
+    np.testing.assert_array_equal(p.time_above_material_n.values, p.time_above_n.values)
+    np.testing.assert_array_equal(p.fraction_any_above_material.values, p.fraction_any_above.values)
+    assert "one mean time step" in p.time_above_material_n.attrs["comment"]

@@ -57,13 +57,15 @@ VARIANTS = {"first_order": (1, 0, state.FLOW_INSTANT), "second_order": (2, 0, st
 FIELDS = (state.F_ALPHA_S, state.F_P, state.F_T_PS, state.F_RATE)
 
 
-def paper_config(cells: int, order: int = 2, realizations: int = 1, seed: int = 1):
-    """The paper study (configs/paper.yaml) on ``cells`` cells at sigma = BENCH_SIGMA: the benchmark problem."""
+def paper_config(cells: int, order: int = 2, realizations: int = 1, seed: int = 1, extra=()):
+    """The paper study (configs/paper.yaml) on ``cells`` cells at sigma = BENCH_SIGMA: the benchmark problem
+    (``extra``: further ``key=value`` overrides)."""
     from ..config import load_config
 
     return load_config(PAPER_CONFIG, [f"grid.cells={cells}", f"model.order={order}",
                                       f"model.cfl={0.5 if order == 2 else 0.8}", f"porosity.sigma=[{BENCH_SIGMA}]",
-                                      f"monte_carlo.realizations={realizations}", f"monte_carlo.seed={seed}"])
+                                      f"monte_carlo.realizations={realizations}", f"monte_carlo.seed={seed}",
+                                      *extra])
 
 
 def paper_params(cells: int, order: int = 2, hotspot: int = 1, flow: int = state.FLOW_INSTANT) -> Params:
@@ -106,8 +108,9 @@ def _time_variant(prm, U0, times, T_ig, threads, repeats):
     return best, steps
 
 
-def _time_whole_run(cells, realizations, threads, repeats, flow=state.FLOW_INSTANT):
-    """The full model over the paper study's whole problem: its t_end, output times, fields and T_ig.
+def _time_whole_run(cells, realizations, threads, repeats, flow=state.FLOW_INSTANT, shell=False):
+    """The full model over the paper study's whole problem: its t_end, output times, fields and T_ig; with
+    ``shell`` the pore-shell model in place of the closure (hotspot.model: shell, docs/hotspot_shell.md 8).
 
     The fixed-step variants time the first ~200 steps, where the bed ahead of the wave is at rest and the
     hot-spot closure runs in few cells; over a whole run the closure runs in every compacted cell behind
@@ -117,6 +120,12 @@ def _time_whole_run(cells, realizations, threads, repeats, flow=state.FLOW_INSTA
 
     cfg = paper_config(cells, 2, realizations)
     prm = paper_params(cells, 2, 1, flow)
+    if shell:
+        from ..run.parameters import solver_params
+
+        shelled = solver_params(paper_config(cells, 2, realizations, extra=("hotspot.model=shell",)))
+        prm = prm._replace(shell=shelled.shell, shell_nodes=shelled.shell_nodes, shell_stretch=shelled.shell_stretch,
+                           heat=shelled.heat)
     U0 = paper_state(prm, cells, realizations)
     times = output_times(cfg)
     fields = [FIELD_CODE[f] for f in cfg.output.fields]
@@ -312,6 +321,7 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=5, 
         result["whole_run"] = _time_whole_run(cells, realizations, threads, repeats=3)
         result["whole_run_finite_rate"] = _time_whole_run(cells, realizations, threads, repeats=3,
                                                           flow=state.FLOW_FINITE_RATE)
+        result["whole_run_shell"] = _time_whole_run(cells, realizations, threads, repeats=3, shell=True)
     result["compile_s"] = compile_s
     if chunk_realizations:
         result["chunk_job"] = time_chunk_job(cells, chunk_realizations)

@@ -261,16 +261,25 @@ def _material_products(cfg, ds, ok_idx, T_ig) -> dict:
     ta = _gather(ds, "material_time_above", ok_idx, ("realization", "x", "T_ig"))
     tmax = _gather(ds, "material_T_ps_max", ok_idx, ("realization", "x"))
     rint = _gather(ds, "material_rate_time_integral", ok_idx, ("realization", "x"))
+    steps = _gather(ds, "steps", ok_idx, ("realization",)).astype(float)
+    # the accumulators resolve time in steps: a carried value below one (mean) step of its realization is the
+    # transport's mixing of a little hot solid into a cell, not a cell whose solid was above (physics.md 6.8)
+    floor = cfg.time.t_end / np.maximum(steps, 1.0)
+    resolved = np.where(ta >= floor[:, None, None], ta, 0.0)
     m = MATERIAL_SUFFIX
     note = ("material frame: the accumulator carried with the solid mass, at t_end the solid-mass average over each "
-            f"cell of what its solid accumulated along its path; sources counted in {BED}; the donor-cell transport "
-            "spreads small positive values into cells whose solid never was above (physics.md 6.8), so counts of "
-            "values > 0 exceed the Eulerian ones even where the solid hardly moved")
+            f"cell of what its solid accumulated along its path; sources counted in {BED} (physics.md 6.8)")
+    rule = ("a cell counts as above where its carried time above is at least one mean time step t_end/steps of its "
+            "realization (the resolution of the accumulators; smaller values are the transport's mixing of a little "
+            "hot solid into the cell)")
     data = {}
-    data.update(mean_interval((ta > 0).mean(axis=1), "fraction_any_above" + m, "1",
-                              "fraction of the cells whose solid spent any time above T_ig along its path",
-                              "per realization the fraction of the cells with material_time_above > 0; " + note))
-    data.update(residence_block(ta, "time_above" + m, T_ig))
+    data.update(mean_interval((resolved > 0).mean(axis=1), "fraction_any_above" + m, "1",
+                              "fraction of the cells whose solid spent at least one time step above T_ig along its path",
+                              "per realization the fraction of the cells with material_time_above >= t_end/steps; "
+                              + rule + "; " + note))
+    data.update(residence_block(resolved, "time_above" + m, T_ig))
+    for k in ("grid", "pdf", "cdf", "quantile", "n"):
+        data[f"time_above{m}_{k}"][2]["comment"] = rule
     data.update(mean_interval(rate_integral(rint, cfg.dx, axis=1), "rate_integral" + m, "m",
                               "integral along x of the time integral of the reaction rate along the solid's path",
                               "per realization sum_x dx material_rate_time_integral; " + note))
