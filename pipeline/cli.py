@@ -181,6 +181,7 @@ def _parser():
     p.add_argument("--figure", help="also write the figure (PNG) here (the pathwise figure when the study has no "
                    "deterministic part)")
     p.add_argument("--pathwise-figure", help="also write the pathwise figure of the Monte Carlo part (PNG) here")
+    p.add_argument("--shell-figure", help="also write the figure of the pore-shell part (PNG) here")
     p.add_argument("--jobs", type=_positive_int, default=1, help="processes for the runs of the study")
 
     p = _verb(sub, "stage-file", _stage_file, "write a workflow stage file <dir>/stages/<stage>-<digest>.yaml (run by "
@@ -367,19 +368,24 @@ def _convergence(args):
     cfg, study = load_study(args.config, args.overrides)
     _solver_options(cfg)
     _check_output(args.output)
-    for fig in (args.figure, args.pathwise_figure):
+    for fig in (args.figure, args.pathwise_figure, args.shell_figure):
         if fig:
             _check_output(fig)
     _progress(f"convergence {args.config}: grids {study['cells'] if study['deterministic'] else '(none)'}, "
-              f"rate factors {study['rate_factors']}, Monte Carlo grids {study['mc_cells']}, flows {study['mc_flows']}")
+              f"rate factors {study['rate_factors']}, Monte Carlo grids {study['mc_cells']}, flows {study['mc_flows']}"
+              + (f"; pore shell: grids {study['shell_cells'] or study['cells']}, nodes {study['shell_nodes']}, piston "
+                 f"velocities {study['shell_velocities'] or [cfg.boundary.left.velocity]} m/s" if study.get("shell_nodes")
+                 else ""))
     ds = run_study(cfg, study, jobs=args.jobs, log=lambda key, m: _progress(f"  {key}: {m}"))
     write_netcdf(ds, args.output)
-    from .studies.convergence import convergence_figure, pathwise_figure
+    from .studies.convergence import convergence_figure, pathwise_figure, shell_figure
 
     if args.figure:
         (convergence_figure if study["deterministic"] else pathwise_figure)(ds, args.figure)
     if args.pathwise_figure:
         pathwise_figure(ds, args.pathwise_figure)
+    if args.shell_figure:
+        shell_figure(ds, args.shell_figure)
     _progress(f"wrote {args.output}")
     return 0
 

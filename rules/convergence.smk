@@ -12,6 +12,7 @@ rule convergence:
         nc="results/convergence/products/convergence.nc",
         fig=report("results/convergence/figures/convergence.png", category="Convergence"),
         pathwise=report("results/convergence/figures/pathwise.png", category="Convergence"),
+        shell=report("results/convergence/figures/shell.png", category="Convergence"),
     log:
         "results/convergence/logs/convergence.log",
     benchmark:
@@ -24,4 +25,4 @@ rule convergence:
         ENV
     shell:
         "hotspots convergence {input} -o {output.nc} --figure {output.fig} --pathwise-figure {output.pathwise} "
-        "--jobs {threads} 2> {log}"
+        "--shell-figure {output.shell} --jobs {threads} 2> {log}"

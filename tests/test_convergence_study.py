@@ -245,8 +245,9 @@ def test_shell_part_runs_every_grid_node_count_and_velocity(tmp_path):
                      "  shell_nodes: [4, 8]\n  shell_velocities: [60.0, 200.0]\n"))
     cfg = tmp_path / "c.yaml"
     cfg.write_text(text)
-    out = tmp_path / "convergence.nc"
-    assert main(["convergence", str(cfg), "-o", str(out)]) == 0
+    out, fig = tmp_path / "convergence.nc", tmp_path / "shell.png"
+    assert main(["convergence", str(cfg), "-o", str(out), "--shell-figure", str(fig)]) == 0
+    assert fig.stat().st_size > 0
     ds = xr.open_dataset(out)
     assert ds.shell_excess.dims == ("shell_velocity", "shell_cells", "shell_nodes")
     assert list(ds.shell_nodes.values) == [4, 8] and list(ds.shell_velocity.values) == [60.0, 200.0]

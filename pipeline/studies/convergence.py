@@ -729,6 +729,52 @@ def convergence_figure(ds, path):
     plt.close(fig)
 
 
+def shell_figure(ds, path):
+    """The pore-shell part (docs/hotspot_shell.md 8): its peak excess against cells, one line per radial
+    resolution, at each piston velocity without a runaway, and the first runaway time against cells at each
+    velocity with one; a figure saying so where the study has no pore-shell part."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..figures.footer import draw_footer, footer_text
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.4))
+    if "shell_excess" not in ds:
+        for a in ax:
+            a.set_axis_off()
+        ax[0].text(0.5, 0.5, "no pore-shell part in this study (convergence.shell_nodes: null)", ha="center",
+                   transform=ax[0].transAxes)
+    else:
+        n = ds.shell_cells.values
+        for v in ds.shell_velocity.values:
+            t = ds.shell_runaway_time.sel(shell_velocity=v)
+            for q, k in enumerate(ds.shell_nodes.values):
+                if np.isfinite(t.sel(shell_nodes=k).values).any():
+                    ax[1].plot(n, 1e6 * t.sel(shell_nodes=k).values, "-s", label=f"{v:g} m/s, {k} nodes")
+                else:
+                    ax[0].plot(n, ds.shell_excess.sel(shell_velocity=v, shell_nodes=k).values, "-o",
+                               label=f"{v:g} m/s, {k} nodes")
+        for a in ax:
+            a.set_xscale("log", base=2)
+            a.set_xticks(n, [str(c) for c in n])
+            a.minorticks_off()
+            a.set_xlabel("cells (1.6 cm bed)")
+            if a.lines:
+                a.legend(fontsize=7)
+            else:
+                a.text(0.5, 0.5, "no run in this class", ha="center", transform=a.transAxes)
+        ax[0].set_ylabel("peak T_ps - T_c over bed material (K)")
+        ax[0].set_title("pore-shell excess, runs without a runaway")
+        ax[1].set_ylabel("first runaway time (us)")
+        ax[1].set_title("pore-shell runaway, runs with one")
+    fig.suptitle(f"pore-shell model: grid and radial convergence, preset {ds.attrs.get('preset', '?')}", fontsize=10)
+    draw_footer(fig, footer_text(ds.attrs))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def pathwise_figure(ds, path):
     """The pathwise comparison of the Monte Carlo part: E|g_l - g_(l-1)| and Var(g_l - g_(l-1)) against the
     pair's finer grid (log-log), the mean of g per grid, and P[g > T_ig] per grid with 95 % intervals for the
