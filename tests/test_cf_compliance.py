@@ -2,14 +2,17 @@
 
 The checker runs offline: it ships its copy of the CF standard-name table.  A chunk file as run-chunk writes
 it (netcdf.write_variables), a per-sigma product and the summary of a small run of the quick study, and a
-deterministic run, are checked (one file of each schema: the checker takes seconds per chunk file and
-minutes per product on a loaded machine); the test fails on any finding of any priority (high, medium, low):
-e.g. a cell_methods naming an axis that was reduced away without a scalar coordinate of that name (CF 7.3).
+deterministic run, are checked (one file of each schema); the test fails on any finding of any priority (high,
+medium, low): e.g. a cell_methods naming an axis that was reduced away without a scalar coordinate of that name
+(CF 7.3).  The checker runs with its per-variable coordinate lookups memoized (tests/cfcheck.py), which is checked
+here to give the plain checker's findings on a broken file.
 """
-import json
+import shutil
 from pathlib import Path
 
 import pytest
+
+from cfcheck import findings
 
 from pipeline.config import load_config
 from pipeline.products.reduce import reduce_sigma
@@ -22,17 +25,6 @@ QUICK = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
 checker = pytest.importorskip("compliance_checker.runner")
 
 SETS = ["monte_carlo.realizations=8", "monte_carlo.chunk_size=8", "time.output_interval=2.0e-6"]
-
-
-def _findings(path, tmp_path):
-    from compliance_checker.runner import ComplianceChecker
-
-    report = tmp_path / (path.name + ".json")
-    ComplianceChecker.run_checker(str(path), ["cf:1.10"], 0, "normal", output_filename=str(report),
-                                  output_format="json")
-    r = json.loads(report.read_text())["cf:1.10"]
-    return [f"{level}: {m}" for level in ("high_priorities", "medium_priorities", "low_priorities")
-            for p in r.get(level, []) for m in p["msgs"]]
 
 
 @pytest.fixture(scope="module")
@@ -66,11 +58,25 @@ def netcdf_files(tmp_path_factory):
 
 
 def test_products_have_no_cf_findings(netcdf_files, tmp_path):
-    from compliance_checker.runner import CheckSuite
-
-    CheckSuite().load_all_available_checkers()
-    found = {f.name: _findings(f, tmp_path) for f in netcdf_files}
+    found = {f.name: findings(f, tmp_path) for f in netcdf_files}
     assert not any(found.values()), found
+
+
+def test_the_memoized_checker_finds_what_the_checker_finds(netcdf_files, tmp_path):
+    """A chunk file broken twice, a unit UDUNITS does not know (a per-variable check) and a cell_methods axis
+    that is no longer among the variable's coordinates (CF 7.3, through the auxiliary-coordinate lookup the memo
+    caches): the memoized checker reports both, and exactly the plain checker's findings."""
+    import netCDF4
+
+    broken = tmp_path / "broken.nc"
+    shutil.copyfile(next(f for f in netcdf_files if f.name == "chunk_s1.nc"), broken)
+    with netCDF4.Dataset(broken, "a") as nc:
+        nc["x"].units = "not_a_unit"
+        assert "time" in nc["T_ps_max"].cell_methods
+        nc["T_ps_max"].coordinates = " ".join(c for c in nc["T_ps_max"].coordinates.split() if c != "time")
+    memo = findings(broken, tmp_path)
+    assert any("not_a_unit" in m for m in memo) and any("T_ps_max's cell_methods" in m for m in memo), memo
+    assert memo == findings(broken, tmp_path, memoize=False)
 
 
 def test_every_output_names_its_bed(netcdf_files):

@@ -186,9 +186,7 @@ def test_snakemake_mlmc_end_to_end_rerun_safe_and_bit_reproducible(tmp_path):
 
 def test_level_file_and_product_have_no_cf_errors(cfg, files, tmp_path):
     pytest.importorskip("compliance_checker.runner")
-    import json
-
-    from compliance_checker.runner import CheckSuite, ComplianceChecker
+    from cfcheck import findings
 
     extra = []
     for level in range(3):
@@ -196,10 +194,5 @@ def test_level_file_and_product_have_no_cf_errors(cfg, files, tmp_path):
         write_netcdf(mr.level_dataset(cfg, 0, level, 0, 3), extra[-1], "float64")
     product = tmp_path / "mlmc.nc"
     write_netcdf(mr.mlmc_product(cfg, list(files) + extra), product, "float64")
-    CheckSuite().load_all_available_checkers()
     for f in (files[1], product):
-        report = tmp_path / (f.name + ".json")
-        ComplianceChecker.run_checker(str(f), ["cf:1.10"], 0, "normal", output_filename=str(report),
-                                      output_format="json")
-        r = json.loads(report.read_text())["cf:1.10"]
-        assert not [m for p in r.get("high_priorities", []) for m in p["msgs"]], f.name
+        assert not findings(f, tmp_path, ("high_priorities",)), f.name

@@ -328,19 +328,12 @@ def test_the_full_study_preset_is_valid():
 def test_the_product_and_chunk_files_pass_the_cf_checker(tmp_path):
     """sensitivity.nc and a chunk file carry no CF 1.10 error-level finding (IOOS compliance-checker, offline)."""
     pytest.importorskip("compliance_checker.runner")
-    import json
-
-    from compliance_checker.runner import CheckSuite, ComplianceChecker
+    from cfcheck import findings
 
     ds, files = _product(_linear_cfg(8), tmp_path)
     write_netcdf(ds, tmp_path / "sensitivity.nc", "float64")
-    CheckSuite().load_all_available_checkers()
     for path in (tmp_path / "sensitivity.nc", files[0]):
-        report = tmp_path / (path.name + ".json")
-        ComplianceChecker.run_checker(str(path), ["cf:1.10"], 0, "normal", output_filename=str(report),
-                                      output_format="json")
-        r = json.loads(report.read_text())["cf:1.10"]
-        assert not [m for p in r.get("high_priorities", []) for m in p["msgs"]], path
+        assert not findings(path, tmp_path, ("high_priorities",)), path
 
 
 def test_a_physical_bed_has_one_normal_per_grain():
