@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
+import slurm_study
+
 from pipeline.config import load_config
 from pipeline.products.reduce import reduce_sigma
 from pipeline.run.netcdf import write_netcdf
@@ -135,19 +137,18 @@ def _same_bits(a_root, b_root):
     return len(files)
 
 
-def test_quick_study_on_a_slurm_cluster_is_bit_identical(quick_study, tmp_path):
+def test_quick_study_on_a_slurm_cluster_is_bit_identical(quick_study, request):
     """The quick study through a real one-node SLURM cluster (.ci/slurm-up.sh) with profiles/slurm gives the
-    same bits as the local --cores 2 run."""
-    up = subprocess.run([str(ROOT / ".ci" / "slurm-up.sh")], capture_output=True, text=True, timeout=600)
-    if up.returncode == 3:
-        pytest.skip("no SLURM cluster: " + (up.stderr.strip().splitlines() or ["slurm-up.sh exit 3"])[-1])
-    assert up.returncode == 0, up.stderr[-3000:]
-    env = dict(os.environ)
-    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
-    cmd = ["timeout", "-s", "INT", "900", sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
-           "--directory", str(tmp_path), "--workflow-profile", str(ROOT / "profiles" / "slurm"),
-           "--configfile", str(QUICK)]
-    r = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=1000)
-    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
-    assert "submitted with SLURM jobid" in r.stdout + r.stderr
-    assert _same_bits(quick_study, tmp_path / "results" / "quick") >= 7
+    same bits as the local --cores 2 run.  The SLURM run starts when the session's tests are collected
+    (tests/slurm_study.py: it mostly waits on SLURM, so it waits beside the other tests); this test waits for it."""
+    run = request.config.stash.get(slurm_study.KEY, None)
+    if run is None:  # not started at collection (e.g. collected by another route): start it now
+        run = slurm_study.start()
+        request.addfinalizer(run.remove)
+    if run.skip:
+        pytest.skip(run.skip)
+    assert run.up_error is None, run.up_error
+    returncode, text = run.wait()
+    assert returncode == 0, text[-3000:]
+    assert "submitted with SLURM jobid" in text
+    assert _same_bits(quick_study, run.work / "results" / "quick") >= 7
