@@ -396,9 +396,9 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
         # what the solid carries goes where the step's solid mass fluxes took it (Ub: the state at the start
         # of the step), before the hot-spot pass adds the step's sources
         if shelled:
-            transport(theta, Ub[ARS], mflux, dt, mask, 1.0 / dx, NG, face, srec[REC_HEAT_OUTFLOW], node_heat)
+            transport(theta, Ub[ARS], mflux, dt, mask, 1.0 / dx, face, srec[REC_HEAT_OUTFLOW], node_heat)
         if carried:
-            transport(mat, Ub[ARS], mflux, dt, mask, 1.0 / dx, NG, face, not_counted, no_weight)
+            transport(mat, Ub[ARS], mflux, dt, mask, 1.0 / dx, face, not_counted, no_weight)
         # T_ps of the new state from that state's own compaction rate (hotspot_step); under F2 the compaction
         # rate is the finite-rate relaxation's own, D ln R^3/Dt averaged over the step's stages as it fed the
         # E_hs source (scheme._update_cell_finite): the state alone does not carry it
@@ -658,7 +658,7 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
                  f(nx, nl), f(nx, nl), hotspot_buffers(nl), f(nl), f(nx, nl), beta_ok, f(nx, nl),
                  f(sgrid.shape[1], nx, nl), f(n_thresholds + 2, nx, nl), f(SHELL_RECORD_ROWS, nl), sgrid, sprm,
                  sscratch, slane, shell_rows(nl), prm)
-    transport(f(1, nx, nl), f(nxg, nl), f(nx + 1, nl), f(nl), mask, 1.0, NG, f(nx + 1, nl), f(nl), f(1))
+    transport(f(1, nx, nl), f(nxg, nl), f(nx + 1, nl), f(nl), mask, 1.0, f(nx + 1, nl), f(nl), f(1))
     F, slopes, WL, WR, fan = face_buffers(nx, nl)
     state_divergence(F, f(nx, nl), prm)
     relax_all(U, W, f(nl), mask, status, ints[0], f(nl), f(nl), ints[1], ints[2], ints[3], prm)

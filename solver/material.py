@@ -15,6 +15,7 @@ in the bed.  The sources (the shell's heating, the accumulators' increments) are
 from numba import njit
 
 from .flags import INLINE, KERNEL
+from .state import NG
 
 
 @njit(**INLINE)
@@ -34,10 +35,10 @@ def _minmod(a, b):
 
 
 @njit(**KERNEL)
-def transport(phi, ars_old, mflux, dt, mask, inv_dx, ng, face, outflow, out_weight):
+def transport(phi, ars_old, mflux, dt, mask, inv_dx, face, outflow, out_weight):
     """Transport of the rows phi[k, j, r] (per unit solid mass; interior cells only) over the step dt[r] of every
     lane whose ``mask`` is True, with the step's face mass fluxes mflux[f, r] (f = 0..nx) and alpha_s rho_s at the
-    start of the step ``ars_old`` (with ``ng`` ghost cells on each side):
+    start of the step ``ars_old`` (with state.NG ghost cells on each side):
 
         (alpha_s rho_s phi)_j' = ars_old_j phi_j - dt/dx (m_{j+1/2} phi_{j+1/2} - m_{j-1/2} phi_{j-1/2}),
         phi_j' = that / (ars_old_j - dt/dx (m_{j+1/2} - m_{j-1/2})).
@@ -70,8 +71,8 @@ def transport(phi, ars_old, mflux, dt, mask, inv_dx, ng, face, outflow, out_weig
                 pr = p[f, r]
                 sl = _minmod(pl - p[f - 2, r], pr - pl) if f >= 2 else 0.0
                 sr = _minmod(pr - pl, p[f + 1, r] - pr) if f <= nx - 2 else 0.0
-                cl = m * h / ars_old[f - 1 + ng, r]
-                cr = -m * h / ars_old[f + ng, r]
+                cl = m * h / ars_old[f - 1 + NG, r]
+                cr = -m * h / ars_old[f + NG, r]
                 v = pl + 0.5 * (1.0 - cl) * sl if m > 0.0 else pr - 0.5 * (1.0 - cr) * sr
                 face[f, r] = m * v
         for r in range(nl):
@@ -80,7 +81,7 @@ def transport(phi, ars_old, mflux, dt, mask, inv_dx, ng, face, outflow, out_weig
         for j in range(nx):
             for r in range(nl):
                 own = p[j, r]
-                a0 = ars_old[j + ng, r]
+                a0 = ars_old[j + NG, r]
                 h = dt[r] * inv_dx
                 a1 = a0 - h * (mflux[j + 1, r] - mflux[j, r])
                 v = (a0 * own - h * (face[j + 1, r] - face[j, r])) / a1

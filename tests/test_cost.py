@@ -225,6 +225,19 @@ def test_default_grind_time_follows_the_flow_model(monkeypatch):
     assert estimate(f2).cpu_seconds == estimate(f0).cpu_seconds
 
 
+def test_the_pore_shell_model_costs_its_measured_ratio_more():
+    """hotspot.model: shell costs 2.4 times the closure per cell-step on the paper problem (docs/performance.md,
+    the pore-shell model in the time loop): the same study's solve is estimated that much dearer, with the same
+    steps (the shell does not feed back into the flow), and check-config says so."""
+    paper = ROOT / "configs" / "paper.yaml"
+    closure, shell = load_config(paper), load_config(paper, ["hotspot.model=shell"])
+    ec, es = estimate(closure), estimate(shell)
+    assert es.steps == ec.steps
+    assert es.solve_cpu_seconds / ec.solve_cpu_seconds == pytest.approx(2.4, rel=1e-12)
+    study = estimate_study(shell)
+    assert study.grind_ns == pytest.approx(2.4 * estimate_study(closure).grind_ns) and "pore-shell" in study.grind_source
+
+
 def _closed_form_cpu(cfg, grind_ns, fixed_s, output_ns):
     """CPU seconds of every chunk job of ``cfg``, the model of pipeline/perf/cost.py written out: per job
     fixed + grind x cells x steps + output x saved values, chunk by chunk (the last chunk shorter), summed

@@ -171,7 +171,7 @@ def _write_synthetic_chunk(cfg, path):
 
 def test_synthetic_shell_chunk_has_no_cf_findings(tmp_path):
     pytest.importorskip("compliance_checker.runner")
-    from test_cf_compliance import _findings
+    from cfcheck import findings as _findings
     from compliance_checker.runner import CheckSuite
 
     CheckSuite().load_all_available_checkers()
@@ -320,7 +320,7 @@ def test_reduce_refuses_chunks_without_the_variables_the_config_asks_for(tmp_pat
 
 def test_shell_products_and_summary_have_no_cf_findings(shell_products):
     pytest.importorskip("compliance_checker.runner")
-    from test_cf_compliance import _findings
+    from cfcheck import findings as _findings
     from compliance_checker.runner import CheckSuite
 
     CheckSuite().load_all_available_checkers()

@@ -57,6 +57,9 @@ F2_OVER_F0 = 239.9 / 151.6
 #: implemented (config validation refuses it) and would cost F0's flow
 DEFAULT_GRIND_NS = {"kapila": F0_GRIND_NS, "kapila_configuration": F0_GRIND_NS,
                     "finite_rate": round(F0_GRIND_NS * F2_OVER_F0, 1)}
+#: whole-run grind-time ratio of the pore-shell model (hotspot.model: shell, 16 nodes) to the closure on the paper
+#: problem (docs/performance.md, "the pore-shell model in the time loop")
+SHELL_OVER_CLOSURE = 2.4
 #: CPU s of a chunk job outside its solve and output: start-up, imports, Numba cache loading
 #: (docs/performance.md, "What a chunk job costs")
 DEFAULT_JOB_FIXED_CPU_S = 2.0
@@ -76,8 +79,18 @@ class MachineFigures:
     source: str
 
 
-def machine_figures(flow: str = "kapila") -> MachineFigures:
-    """The CPU-time figures for the flow model ``flow`` (module docstring: env, this machine's bench, defaults)."""
+def machine_figures(flow: str = "kapila", shell: bool = False) -> MachineFigures:
+    """The CPU-time figures for the flow model ``flow`` (module docstring: env, this machine's bench, defaults);
+    with ``shell`` (hotspot.model: shell) the grind time times SHELL_OVER_CLOSURE."""
+    fig = _flow_figures(flow)
+    if not shell:
+        return fig
+    return MachineFigures(fig.grind_ns * SHELL_OVER_CLOSURE, fig.job_fixed_cpu_s, fig.output_ns_per_value,
+                          f"{fig.source}; x {SHELL_OVER_CLOSURE} for the pore-shell model")
+
+
+def _flow_figures(flow: str) -> MachineFigures:
+    """machine_figures of the closure."""
     from . import machine
 
     stored, note = machine.load()
@@ -101,9 +114,10 @@ def machine_figures(flow: str = "kapila") -> MachineFigures:
     return fig
 
 
-def grind_ns(flow: str = "kapila") -> tuple[float, str]:
-    """(ns per cell per step per realization, where it comes from) for the flow model ``flow``."""
-    fig = machine_figures(flow)
+def grind_ns(flow: str = "kapila", shell: bool = False) -> tuple[float, str]:
+    """(ns per cell per step per realization, where it comes from) for the flow model ``flow`` (``shell``: the
+    pore-shell model)."""
+    fig = machine_figures(flow, shell)
     return fig.grind_ns, fig.source
 
 
@@ -160,7 +174,7 @@ def estimate(cfg) -> Estimate:
     acc64 = 8.0 * (3 * nT + N_XR_ACCUMULATORS) * nx * nr
     peak = BASE_BYTES + FRAME_COPIES * frames64 + ACC_COPIES * acc64
     steps = steps_per_realization(cfg)
-    fig = machine_figures(cfg.model.flow)
+    fig = machine_figures(cfg.model.flow, cfg.hotspot.model == "shell")
     realizations = cfg.monte_carlo.realizations if cfg.porosity is not None else 1
     n_chunks = cfg.n_chunks() if cfg.porosity is not None else 1
 
@@ -224,7 +238,8 @@ def estimate_study(cfg) -> StudyEstimate:
     # warmup, reduce per sigma, summarize, figures per point; sweep summary and figures
     jobs = chunk_jobs + sum(3 + n for n in n_sigma) + (2 if len(points) > 1 or cfg.sweep is not None else 0)
     # a sweep over model.flow names its slowest flow's grind time
-    fig = max((machine_figures(p.model.flow) for p in points), key=lambda f: f.grind_ns)
+    fig = max((machine_figures(p.model.flow, p.hotspot.model == "shell") for p in points),
+              key=lambda f: f.grind_ns)
     return StudyEstimate(len(points), jobs, chunk_jobs, max(e.chunk_peak_bytes for e in ests),
                          sum(e.output_bytes for e in ests), sum(e.cpu_seconds for e in ests), fig.grind_ns,
                          fig.source, available_memory(), fig.job_fixed_cpu_s, fig.output_ns_per_value)
@@ -293,7 +308,8 @@ def queue_minutes(cpu_seconds: float, threads: int = 1) -> int:
 
 def solve_cpu_seconds(cfg, runs: int) -> float:
     """CPU s of ``runs`` solver runs of ``cfg`` (the solve only: grind time x cells x steps x runs)."""
-    return grind_ns(cfg.model.flow)[0] * 1e-9 * cfg.grid.cells * steps_per_realization(cfg) * runs
+    grind = grind_ns(cfg.model.flow, cfg.hotspot.model == "shell")[0]
+    return grind * 1e-9 * cfg.grid.cells * steps_per_realization(cfg) * runs
 
 
 def job_cpu_seconds(cfg, runs: int) -> float:

@@ -664,6 +664,6 @@ def estimate_cost(cfg) -> tuple[int, int, float]:
     from ..perf.cost import grind_ns, steps_per_realization
 
     batches = s.N * (block - (1 if s.microstructure else 0))
-    g, _ = grind_ns(cfg.model.flow)
+    g, _ = grind_ns(cfg.model.flow, cfg.hotspot.model == "shell")
     cpu = batches * VECTOR_LANES * g * 1e-9 * cfg.grid.cells * steps_per_realization(cfg)
     return runs, batches, cpu
