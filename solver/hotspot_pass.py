@@ -374,7 +374,9 @@ def _shell_pass(W, c, j, dt, t, mask, surface, beta_cache, heat_rate, dissipatin
 
 @njit(**INLINE)
 def first_bed_cell(W, r):
-    """The first interior cell of lane r that holds bed material (inflow_fraction < BED_FRACTION), -1 if none."""
+    """The first interior cell of lane r that holds bed material (inflow_fraction < BED_FRACTION), -1 if none: the
+    rule of pipeline.products.front.first_bed_cell on one lane of the state, inside the kernel (at a runaway,
+    which need not fall on a frame)."""
     nx = W[W_INF].shape[0] - 2 * NG
     for j in range(nx):
         if W[W_INF][j + NG, r] < BED_FRACTION:
