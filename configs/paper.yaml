@@ -11,6 +11,7 @@ model:
   limiter: minmod
   cfl: 0.5
   star_state: isentrope       # phase states in the HLLC star regions (physics.md 4.2)
+  rest_tolerance: 1.0e-10     # |u| below this fraction of the piston velocity ahead of the wave: at rest, not stepped (physics.md 4.7)
   compaction: {mu_acc: 0.3, tau: null}   # F2 only (flow: finite_rate, docs/finite_rate.md); tau (s) replaces mu_acc
 materials:                    # stiffened gas: p = (gamma-1) rho e - gamma p_inf; T = (p+p_inf)/((gamma-1) rho cv)
   solid: {gamma: 5.5, p_inf: 3.1139e9, cv: 1212.1, rho: 1903.0}   # HMX (ECOGEN SG_HMX); cv gives T(1 bar) = 300 K

@@ -337,6 +337,7 @@ KEYS: tuple[Key, ...] = (
     Key("model.limiter", "choice", "1", "minmod", choices=LIMITERS),
     Key("model.cfl", _F, "1", 0.5, lo=0.0, hi=1.0, hi_open=False),
     Key("model.star_state", "choice", "1", "isentrope", choices=STAR_STATES),
+    Key("model.rest_tolerance", _F, "1", 1.0e-10, lo=0.0, lo_open=False),
     Key("model.compaction", _B),
     Key("model.compaction.mu_acc", _F, "1", 0.3, lo=0.0, lo_open=False),
     Key("model.compaction.tau", _F, "s", None, lo=0.0, null=True),
@@ -983,10 +984,12 @@ class Model:
     star_state: str
     mu_acc: float  # model.compaction.mu_acc (F2)
     tau: float | None  # model.compaction.tau (F2): a fixed relaxation time (s), or None
+    rest_tolerance: float = 1.0e-10  # |u|/|piston velocity| below which the bed ahead of the wave is at rest
 
     def to_dict(self) -> dict[str, Any]:
         return {"flow": self.flow, "order": self.order, "limiter": self.limiter, "cfl": self.cfl,
-                "star_state": self.star_state, "compaction": {"mu_acc": self.mu_acc, "tau": self.tau}}
+                "star_state": self.star_state, "rest_tolerance": self.rest_tolerance,
+                "compaction": {"mu_acc": self.mu_acc, "tau": self.tau}}
 
 
 @dataclass(frozen=True)
@@ -1693,7 +1696,7 @@ def _apply_path(ck: _Checker, data: dict, keys: tuple[str, ...], value: Any, suf
 
 def _build_model(v: Mapping[str, Any]) -> Model:
     return Model(v["flow"], v["order"], v["limiter"], v["cfl"], v["star_state"], mu_acc=v["compaction"]["mu_acc"],
-                 tau=v["compaction"]["tau"])
+                 tau=v["compaction"]["tau"], rest_tolerance=v["rest_tolerance"])
 
 
 def _build_rare_event(v: Mapping[str, Any]) -> RareEvent:

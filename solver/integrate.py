@@ -20,7 +20,7 @@ from .material import add_mass_flux, transport
 from .scheme import (conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage_cells,
                      stage_faces, state_divergence)
 from .shell import GRID_MASS, shell_buffers, shell_grid, shell_params
-from .state import (A_S, AREG, ARES, ARS, EHS, ENE, F_ALPHA_S, F_E_HS, F_GAS_ENERGY, F_HOTSPOT_ENERGY, F_INFLOW,
+from .state import (A_S, AREG, ARES, ARS, BC_PISTON, EHS, ENE, F_ALPHA_S, F_E_HS, F_GAS_ENERGY, F_HOTSPOT_ENERGY, F_INFLOW,
                     F_P, F_P_G, F_P_S, F_RATE, F_RHO, F_RHO_G, F_RHO_S, F_SOLID_ENERGY, F_T_C, F_T_PS, F_T_S,
                     F_TOTAL_ENERGY, F_U, FAIL_DT, FLOW_FINITE_RATE, HOTSPOT_SHELL, LANES, NG, NPRIM, NVAR,
                     REC_BED_START, REC_HEAT_CONTENT, REC_HEAT_INPUT, REC_HEAT_OUTFLOW, REC_REACTION_HEAT,
@@ -140,6 +140,60 @@ def _totals(U, out, dx):
             out[q, r] = s * dx
 
 
+#: cells kept active beyond the last disturbed cell of a lane (rest_front).  A step of the scheme moves
+#: information at most 2 cells per stage (MUSCL), so a disturbance entering these cells is seen before it
+#: can reach the cells at rest.
+REST_MARGIN = 8
+
+
+@njit(**KERNEL)
+def rest_front(W, active, speed_suffix, rest_speed, status, u_rest, first, prm):
+    """Where the bed ahead of the wave is at rest (docs/performance.md, "cells at rest"): each lane updates
+    its cells j < ``active[r]``; returns the largest ``active`` over the lanes still stepping.
+
+    A cell is disturbed where |u| > ``u_rest``.  After the lane's first step (``first``: the whole grid was
+    updated, so a state that is not at rest anywhere has moved) the range is cut to the last disturbed cell
+    plus REST_MARGIN; after every later step it grows where a disturbance has entered the last REST_MARGIN
+    cells of the range, and never shrinks: the cells beyond it keep the state of the first step.  On that
+    first call ``speed_suffix[j, r]`` (nx + 1 rows) receives the largest |u| + c_f of lane r's cells j and
+    beyond (riemann.frozen_sound_speed with the phase pressures), which stay what they are; ``rest_speed[r]``
+    that of the lane's cells at rest, for its CFL step (scheme.stage_cells).
+    """
+    nx = W[W_U].shape[0] - 2 * NG
+    nl = W[W_U].shape[1]
+    wu = W[W_U]
+    if first:
+        for r in range(nl):
+            speed_suffix[nx, r] = 0.0
+        for j in range(nx - 1, -1, -1):
+            c = j + NG
+            for r in range(nl):
+                a = W[W_A][c, r]
+                dp = W[W_DP][c, r]
+                p_s = W[W_P][c, r] + (1.0 - a) * dp
+                p_g = W[W_P][c, r] - a * dp
+                rho = a * W[W_RS][c, r] + (1.0 - a) * W[W_RG][c, r]
+                cf = math.sqrt((a * prm.g1 * (p_s + prm.pi1) + (1.0 - a) * prm.g2 * (p_g + prm.pi2)) / rho)
+                speed_suffix[j, r] = max(speed_suffix[j + 1, r], abs(wu[c, r]) + cf)
+    hi = 0
+    for r in range(nl):
+        if status[r] != 0:
+            continue
+        lo = 0 if first else max(0, active[r] - REST_MARGIN)
+        last = -1
+        for j in range(active[r] - 1, lo - 1, -1):
+            if abs(wu[j + NG, r]) > u_rest:
+                last = j
+                break
+        if first:
+            active[r] = min(nx, last + REST_MARGIN + 1)
+        elif last >= 0:
+            active[r] = max(active[r], min(nx, last + REST_MARGIN + 1))
+        rest_speed[r] = speed_suffix[active[r], r]
+        hi = max(hi, active[r])
+    return hi
+
+
 @njit(**INLINE)
 def _step_lengths(t, dt, mask, cross, lands_on_end, t_old, lane_status, lane_fail_time, lane_steps, max_speed,
                   k_next, times, max_steps, prm):
@@ -221,8 +275,8 @@ def _interpolate_frames(frames, R, r, k_next, times, t_old, t_new, dt, field_ids
 def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
                    frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                    fail_cell, fail_time,
-                   steps, skips, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
-                   shell_record):
+                   steps, skips, cell_updates, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm,
+                   material_out, shell_record):
     """Advance the lane block of realizations b0..b0+n-1 (one SIMD lane each) through every output time.
 
     All work arrays are allocated here, once, outside the time loop.  The block's copies of the outputs
@@ -308,6 +362,19 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
         srec[REC_BED_START, r] = -1.0
     sscratch, slane = shell_buffers(n_nodes, nl)
     srows = shell_rows(nl)
+    # the bed at rest ahead of a piston's wave is not stepped (rest_front): lane r updates its cells
+    # j < active[r], the sweeps run over n_cells cells and n_faces faces (two beyond the last active cell:
+    # the faces whose stencil holds a lane's active cells are always fresh)
+    resting = prm.rest_tol > 0.0 and prm.bc_left == BC_PISTON and prm.bc_right != BC_PISTON
+    u_rest = prm.rest_tol * abs(prm.v_left)
+    active = np.full(nl, nx, dtype=np.int64)
+    cell_mask = np.zeros(nl, dtype=np.bool_)
+    rest_speed = np.zeros(nl)
+    speed_suffix = np.zeros((nx + 1, nl)) if resting else np.zeros((1, nl))
+    n_cells = nx
+    n_faces = nx + 1
+    block_steps = 0  # steps of the block's loop
+    cell_updates_l = np.zeros(nl, dtype=np.int64)  # cells updated, summed over the lane's steps
 
     for k in range(NVAR):
         uk = Ua[k]
@@ -325,7 +392,7 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
     relax_all(Ua, Wa, max_speed, mask, lane_status, lane_fail_cell, lane_fail_time, t, lane_skips, fcode, fcell, prm)
     fill_ghosts(Wa, prm)
     # the face sweep of the first stage of the first step, which also gives the initial state's divergence
-    stage_faces(Wa, F, slopes, WL, WR, fan, prm)
+    stage_faces(Wa, F, slopes, WL, WR, fan, n_faces, prm)
     if prm.hotspot == 1:
         state_divergence(F, div_h, prm)
     hotspot_step(Wa, div_h, dt, t, mask, T_ps, T_ig, ta, run_above, la, residence, tmax, emax, tint, rint, btime,
@@ -377,22 +444,22 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             # stage 1: U1 = U + dt L(U); stage 2 (Heun): U <- U/2 + (U1 + dt L(U1))/2 (physics.md 4.4)
             stage_cells(Ua, Ub, Wa, 0.0, dt, mask, t, lane_status, lane_fail_cell, lane_fail_time, max_speed,
                         lane_skips, div_b, div_a, bflux, 0.5, F, fan, heat, dvs, fcode, fcell, stage_max_speed, beta_c,
-                        beta_ok, heat_rate, prm)
-            stage_faces(Wa, F, slopes, WL, WR, fan, prm)
+                        beta_ok, heat_rate, n_cells, active, cell_mask, rest_speed, prm)
+            stage_faces(Wa, F, slopes, WL, WR, fan, n_faces, prm)
             if shelled or carried:
                 add_mass_flux(mflux, F[ARS], 0.5, False)
             stage_cells(Ua, Ub, Wa, 0.5, dt, mask, t, lane_status, lane_fail_cell, lane_fail_time, max_speed,
                         lane_skips, div_a, div_b, bflux, 0.5, F, fan, heat, dvs, fcode, fcell, stage_max_speed, beta_c,
-                        beta_ok, heat_rate, prm)
+                        beta_ok, heat_rate, n_cells, active, cell_mask, rest_speed, prm)
             Ua, Ub = Ub, Ua
         else:
             stage_cells(Ua, Ub, Wa, 0.0, dt, mask, t, lane_status, lane_fail_cell, lane_fail_time, max_speed,
                         lane_skips, div_b, div_a, bflux, 1.0, F, fan, heat, dvs, fcode, fcell, stage_max_speed, beta_c,
-                        beta_ok, heat_rate, prm)
+                        beta_ok, heat_rate, n_cells, active, cell_mask, rest_speed, prm)
             Ua, Ub = Ub, Ua
         # the face sweep of the next step's first stage (the fluxes depend on the primitives only), which
         # also gives the new state's own divergence
-        stage_faces(Wa, F, slopes, WL, WR, fan, prm)
+        stage_faces(Wa, F, slopes, WL, WR, fan, n_faces, prm)
         # what the solid carries goes where the step's solid mass fluxes took it (Ub: the state at the start
         # of the step), before the hot-spot pass adds the step's sources
         if shelled:
@@ -416,6 +483,21 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
             if mask[r]:
                 t[r] = t_end if lands_on_end[r] else t[r] + dt[r]
                 lane_steps[r] += 1
+        for r in range(nl):
+            cell_updates_l[r] += active[r] if mask[r] else 0
+        block_steps += 1
+        if resting:
+            # (a comparison, not a flag assigned True and False: Numba would type that argument as a literal
+            # here, and the kernel would not be the one compile_kernels builds)
+            first_step = block_steps == 1
+            n_cells = rest_front(Wa, active, speed_suffix, rest_speed, lane_status, u_rest, first_step, prm)
+            n_faces = min(nx, n_cells + 2) + 1
+            if first_step:
+                # the cells at rest keep this state in both conserved buffers
+                for k in range(NVAR):
+                    for i in range(nxg):
+                        for r in range(nl):
+                            Ub[k][i, r] = Ua[k][i, r]
         if any_cross:
             # the lanes that crossed and are still ok (a lane failed in this step keeps its frames' NaN)
             n_cross = _crossing_lanes(cross, lane_status, crossing)
@@ -449,6 +531,7 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
         fail_time[R] = lane_fail_time[r]
         steps[R] = lane_steps[r]
         skips[R] = lane_skips[r]
+        cell_updates[R] = cell_updates_l[r]
         E_hs_max[R] = emax[r]
         for q in range(nq):
             totals1[q, R] = tot[q, r]
@@ -473,8 +556,8 @@ def _advance_block(U_all, b0, n, times, prm, field_ids, T_ig, max_steps,
 def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
                     frames, time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                     fail_cell, fail_time,
-                    steps, skips, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
-                    shell_record):
+                    steps, skips, cell_updates, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm,
+                    material_out, shell_record):
     """Advance realizations r0..r1-1 of ``U_all`` (NVAR, nx + 2 NG, R) from times[0] to times[-1].
 
     Each realization takes its own CFL step dt = cfl dx / max(|u| + c_f) (physics.md 4.4), the last one
@@ -490,21 +573,21 @@ def integrate_block(U_all, r0, r1, times, prm, field_ids, T_ig, max_steps,
     for b0 in range(r0, r1, LANES):
         _advance_block(U_all, b0, min(LANES, r1 - b0), times, prm, field_ids, T_ig, max_steps, frames,
                        time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
-                       fail_cell, fail_time, steps, skips,
+                       fail_cell, fail_time, steps, skips, cell_updates,
                        totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out, shell_record)
 
 
 @njit(cache=True, parallel=True)
 def _integrate_parallel(U, starts, times, prm, field_ids, T_ig, max_steps, frames, time_above,
                         longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status, fail_cell,
-                        fail_time, steps, skips,
+                        fail_time, steps, skips, cell_updates,
                         totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
                         shell_record):
     for b in prange(starts.shape[0] - 1):
         integrate_block(U, starts[b], starts[b + 1], times, prm, field_ids, T_ig, max_steps, frames,
                         time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                         fail_cell, fail_time, steps,
-                        skips, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
+                        skips, cell_updates, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
                         shell_record)
 
 
@@ -558,6 +641,7 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
         fail_time=np.full(nr, np.nan),
         steps=np.zeros(nr, dtype=np.int64),
         energy_reset_skips=np.zeros(nr, dtype=np.int64),
+        cell_updates=np.zeros(nr, dtype=np.int64),
         totals0=np.zeros((len(TRACKED), nr)),
         totals1=np.zeros((len(TRACKED), nr)),
         boundary_flux=np.zeros((len(TRACKED), 2, nr)),
@@ -570,7 +654,7 @@ def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=1
     args = (times, prm, field_ids, T_ig, max_steps, out["frames"], out["time_above"], out["longest_above"],
             out["T_ps_max"], out["E_hs_max"], out["T_ps_int"], out["rate_int"], out["bed_time"], out["status"],
             out["fail_cell"], out["fail_time"], out["steps"],
-            out["energy_reset_skips"], out["totals0"], out["totals1"], out["boundary_flux"],
+            out["energy_reset_skips"], out["cell_updates"], out["totals0"], out["totals1"], out["boundary_flux"],
             out["boundary_flux_frames"], sgrid, sprm, material, record)
     import numba
 
@@ -644,10 +728,11 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
     beta_ok = np.zeros(nx, dtype=np.int8)
     if part == "stage":
         F, slopes, WL, WR, fan = face_buffers(nx, nl)
-        stage_faces(W, F, slopes, WL, WR, fan, prm)
+        stage_faces(W, F, slopes, WL, WR, fan, nx + 1, prm)
         stage_cells(U, tuple(f(nxg, nl) for _ in range(NVAR)), W, 0.0, f(nl), mask, f(nl), status, ints[0],
                     f(nl), f(nl), ints[1], f(nx, nl), f(nx, nl), f(len(TRACKED), 2, nl), 0.5, F, fan, f(nl), f(nl),
-                    ints[2], ints[3], f(nl), f(nx, nl), beta_ok, f(nx, nl), prm)
+                    ints[2], ints[3], f(nl), f(nx, nl), beta_ok, f(nx, nl), nx, np.full(nl, nx, dtype=np.int64),
+                    mask.copy(), f(nl), prm)
         return
     conserved_buffers(nxg, nl)
     primitive_buffers(nxg, nl)
@@ -659,6 +744,7 @@ def compile_kernels(prm, part, n_thresholds=1, n_fields=1):
                  f(sgrid.shape[1], nx, nl), f(n_thresholds + 2, nx, nl), f(SHELL_RECORD_ROWS, nl), sgrid, sprm,
                  sscratch, slane, shell_rows(nl), prm)
     transport(f(1, nx, nl), f(nxg, nl), f(nx + 1, nl), f(nl), mask, 1.0, f(nx + 1, nl), f(nl), f(1))
+    rest_front(W, ints[0], f(nx + 1, nl), f(nl), status, 0.0, True, prm)
     F, slopes, WL, WR, fan = face_buffers(nx, nl)
     state_divergence(F, f(nx, nl), prm)
     relax_all(U, W, f(nl), mask, status, ints[0], f(nl), f(nl), ints[1], ints[2], ints[3], prm)

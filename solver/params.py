@@ -42,3 +42,4 @@ class Params(NamedTuple):
     shell_stretch: float = 6.0  # clustering of the shell's nodes at the pore surface (shell.shell_nodes)
     heat: float = 0.0  # heat of reaction Q released in the shell (J/kg)
     material: int = 0  # 1 = carry the material-frame accumulators with the solid (solver/material.py)
+    rest_tol: float = 0.0  # |u| <= rest_tol |v_left| ahead of a piston's wave counts as rest (integrate.rest_front); 0: none

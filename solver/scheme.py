@@ -472,8 +472,9 @@ def _rk_store(un, us, c, r, rate, dt, w0, w1, first, m):
 
 
 @njit(**KERNEL)
-def stage_faces(W, F, slopes, WL, WR, fan, prm):
-    """The face sweep of a stage (physics.md 4.2, 4.4): at every face f of the grid, the face states
+def stage_faces(W, F, slopes, WL, WR, fan, n_faces, prm):
+    """The face sweep of a stage (physics.md 4.2, 4.4): at the faces f < ``n_faces`` of the grid (all nx + 1,
+    or fewer where the bed beyond is at rest: integrate.rest_front), the face states
     (first-order cell values or MUSCL-reconstructed primitives of ``W``, ghosts filled) and the HLLC flux
     into row f of the flux arrays F (NFLUX rows of (faces, lanes); row F_USTAR holds the face velocity u*).
 
@@ -489,7 +490,7 @@ def stage_faces(W, F, slopes, WL, WR, fan, prm):
     if prm.order == 2:
         # half slopes of the ghost cell left of face 0, into the "previous face" row
         _face_states(W, NG - 1, WL, WR, slopes, 1, fan, g1, pi1, g2, pi2, prm.order, prm.limiter, finite)
-    for f in range(nx + 1):
+    for f in range(n_faces):
         cur = f % 2
         _face_states(W, f + NG, WL, WR, slopes, cur, fan, g1, pi1, g2, pi2, prm.order, prm.limiter, finite)
         fixed, s_fixed = face_boundary(f, nx, prm)
@@ -507,7 +508,8 @@ def stage_faces(W, F, slopes, WL, WR, fan, prm):
 
 @njit(**KERNEL)
 def stage_cells(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, max_speed, skips, div_prev, div_out, bflux,
-                flux_weight, F, fan, heat, dv, fcode, fcell, stage_max_speed, beta_cache, beta_ok, heat_rate, prm):
+                flux_weight, F, fan, heat, dv, fcode, fcell, stage_max_speed, beta_cache, beta_ok, heat_rate, n_cells,
+                active, cell_mask, rest_speed, prm):
     """The cell sweep of one explicit stage, relaxed, from the face fluxes F of ``stage_faces`` of the
     stage's input primitives: Us = Un + dt L(Un) (``w0`` = 0: the Euler step and the first SSP-RK2 stage)
     or Us <- w0 Un + (1 - w0) (Us + dt L(Us)) in place (``w0`` = 0.5: the second, Heun, stage).
@@ -535,6 +537,12 @@ def stage_cells(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, max_sp
     ``hotspot_pass.hotspot_step``); only the first stage of a step, whose input primitives those are, reads it.
     ``heat_rate`` (x, lanes) receives the step-averaged rate of the dissipation route's hot-spot heat (J m-3 s-1;
     _update_cell_finite), untouched on the configuration route.
+
+    Cells at rest ahead of the wave (integrate.rest_front) are not updated: lane r updates its cells
+    j < ``active[r]``, the sweep runs over the cells j < ``n_cells`` (the largest ``active``), and a cell of
+    lane r beyond its own range is left as it is (state, primitives, divergence, heat rate), so that a lane's
+    bits do not depend on the ranges of the others.  ``rest_speed[r]`` is the largest |u| + c_f of lane r's
+    cells at rest (they enter the CFL step as they would if updated); ``cell_mask`` is per-lane scratch.
     """
     g1, pi1, g2, pi2 = prm.g1, prm.pi1, prm.g2, prm.pi2
     nx = Un[A_S].shape[0] - 2 * NG
@@ -563,15 +571,17 @@ def stage_cells(Un, Us, W, w0, dt, mask, t, status, fail_cell, fail_time, max_sp
                 bq[side, r] = b + flux_weight * dt[r] * fk[f, r] if mask[r] else b
     # the cells in order, each from its two face fluxes (a failing lane keeps, as in a sequential sweep,
     # the unrelaxed update from its first failing cell on)
-    for j in range(nx):
-        _update_cell(Un, Us, W, j + NG, j, j, j + 1, w0, w1, first, dt, mask, skips,
+    for j in range(n_cells):
+        for r in range(nl):
+            cell_mask[r] = mask[r] and j < active[r]
+        _update_cell(Un, Us, W, j + NG, j, j, j + 1, w0, w1, first, dt, cell_mask, skips,
                      div_prev, div_out, average_div, F, heat, dv, fcode, fcell, stage_max_speed, max_speed, inv_dx, hot,
                      prm.A_B, prm.m_B, prm.n_B, prm.a0_B, g0, dg0, g1, pi1, g2, pi2, beta_cache, beta_ok,
                      fan, finite, prm.mu_acc, prm.inv_tau, dissipating, prm.f_diss,
                      heat_rate)  # the HLLC scratch is free during the cell sweep
     for r in range(nl):
         if mask[r]:
-            max_speed[r] = stage_max_speed[r]
+            max_speed[r] = max(stage_max_speed[r], rest_speed[r])
             if fcode[r] != OK:
                 _fail(status, fail_cell, fail_time, r, fcode[r], fcell[r], t[r])
                 mask[r] = False
@@ -781,7 +791,8 @@ def _update_cell_finite(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips,
         q = dv[r] - da / (wdt * (1.0 - W[W_A][c, r]))
         q = q if m else 0.0
         dv[r] = q
-        div_out[j, r] = 0.5 * (div_prev[j, r] + q) if average_div else q
+        d_out = 0.5 * (div_prev[j, r] + q) if average_div else q
+        div_out[j, r] = d_out if m else div_out[j, r]
         n_compressed += 1 if q < -noise * max_speed[r] else 0
     if hot and n_compressed > 0 and not dissipating:
         for r in range(nl):
@@ -801,7 +812,8 @@ def _update_cell_finite(Un, Us, W, c, j, fl, fr, w0, w1, first, dt, mask, skips,
             Us[ENE][c, r] = fan[_FR_ROWS[13]][r] if ok else Us[ENE][c, r]
             Us[EHS][c, r] = Us[EHS][c, r] + h
             rate = h / (w1 * dt[r]) if h > 0.0 else 0.0
-            heat_rate[j, r] = 0.5 * (heat_rate[j, r] + rate) if average_div else rate
+            hr = 0.5 * (heat_rate[j, r] + rate) if average_div else rate
+            heat_rate[j, r] = hr if mask[r] else heat_rate[j, r]
     for r in range(nl):
         _store_relaxed(Us, W, c, j, r, mask[r], int(fan[_FR_ROWS[0]][r]), fan[_FR_ROWS[1]][r], fan[_FR_ROWS[2]][r],
                        fan[_FR_ROWS[4]][r], fan[_FR_ROWS[5]][r], fan[_FR_ROWS[6]][r], fan[_FR_ROWS[7]][r],

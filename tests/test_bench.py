@@ -170,7 +170,7 @@ def test_bench_prints_one_json_object(capsys):
 #: the kernels compile_kernels builds outside the time loop (the parallel warm-up's two halves), by module
 STANDALONE = {"SC": ("stage_faces", "stage_cells", "relax_all", "fill_ghosts", "conserved_buffers",
                      "primitive_buffers", "face_buffers", "state_divergence"),
-              "I": ("hotspot_step", "_totals", "hotspot_buffers", "record_lanes", "transport")}
+              "I": ("hotspot_step", "_totals", "hotspot_buffers", "record_lanes", "transport", "rest_front")}
 # print every solver dispatcher's compiled or loaded signatures and cache statistics, as JSON, on stdout
 _DUMP = ("import json, numba\n"
          "from solver import integrate as I, scheme as SC\n"

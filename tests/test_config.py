@@ -80,6 +80,7 @@ output: {fields: [alpha_s, p, u, T_ps, rate], dtype: float32}
 
 EXTENSIONS = {
     ("model", "star_state"): "isentrope",
+    ("model", "rest_tolerance"): 1.0e-10,
     ("monte_carlo", "max_failed_fraction"): 0.05,
     ("initial", "rho_s"): None,
     ("initial", "rho_g"): None,

@@ -161,15 +161,16 @@ def test_state_divergence_is_the_first_stage_divergence():
     relax_all(Un, W, smax, mask, status, i64(), z(nl), z(nl), i64(), i64(), i64(), prm)
     fill_ghosts(W, prm)
     F, Sl, WL, WR, HW = face_buffers(cells, nl)
-    stage_faces(W, F, Sl, WL, WR, HW, prm)
+    stage_faces(W, F, Sl, WL, WR, HW, cells + 1, prm)
     div = np.full((cells, nl), np.nan)
     state_divergence(F, div, prm)
     F2, Sl2, WL2, WR2, HW2 = face_buffers(cells, nl)
-    stage_faces(W, F2, Sl2, WL2, WR2, HW2, prm)
+    stage_faces(W, F2, Sl2, WL2, WR2, HW2, cells + 1, prm)
     d_stage = z(cells, nl)
     stage_cells(Un, Us, W, 0.0, np.full(nl, 1e-9), mask, z(nl), status, i64(), z(nl), smax, i64(), z(cells, nl),
                 d_stage, z(len(S.TRACKED), 2, nl), 0.5, F2, HW2, z(nl), z(nl), i64(), i64(), z(nl), z(cells, nl),
-                np.zeros(cells, dtype=np.int8), z(cells, nl), prm)
+                np.zeros(cells, dtype=np.int8), z(cells, nl), cells, np.full(nl, cells, dtype=np.int64), mask.copy(),
+                z(nl), prm)
     hot = (out["U"][S.EHS][S.NG:S.NG + cells] > 0).any(axis=1)
     assert hot.any() and not hot.all() and (status == 0).all()
     assert np.array_equal(div[hot], d_stage[hot]) and (d_stage[hot] < 0).any()

@@ -11,7 +11,8 @@ white-noise alpha_s, configuration energy A = 3e4 J/kg) for a fixed number of ti
 for four model variants (first order without the hot-spot model, second order without it, the full
 second-order model with the hot-spot model and four residence-time thresholds, and the same under the
 finite-rate compaction F2 at the default rate) and each thread count, over
-``steps`` time steps from the initial state; and ``whole_run``: the full model over the paper study's whole
+``steps`` time steps from the initial state, every cell stepped (``model.rest_tolerance`` 0: the kernels' cost
+per cell-step); and ``whole_run``: the full model over the paper study's whole
 problem (34 us, its output times and fields), the solve of a real chunk job; and ``chunk_job``: one
 ``hotspots run-chunk --timing`` of the paper study in a process of its own (``chunk_realizations``
 realizations, one thread), its wall and CPU time phase by phase (pipeline/run/timing.py) and the three figures
@@ -145,6 +146,8 @@ def _time_whole_run(cells, realizations, threads, repeats, flow=state.FLOW_INSTA
         out["ns_per_cell_step"][str(n)] = 1e9 * best / (cells * total_steps)
         out["wall_s"][str(n)] = best
         out["steps"] = total_steps / realizations
+        # the share of the cell-steps the solver updated (the rest: the bed at rest ahead of the wave)
+        out["updated_fraction"] = float(res["cell_updates"].sum()) / (cells * total_steps)
     return out
 
 
@@ -295,7 +298,9 @@ def run_bench(cells=200, realizations=64, steps=200, threads=(1, 2), repeats=5, 
     steps_taken = {}
     T_ig = paper_thresholds()
     for name, (order, hotspot, flow) in VARIANTS.items():
-        prm = paper_params(cells, order, hotspot, flow)
+        # every cell stepped: the fixed-step variants measure the kernels' cost per cell-step (the whole runs
+        # leave the bed at rest ahead of the wave unstepped, as a study does: physics.md 4.7)
+        prm = paper_params(cells, order, hotspot, flow)._replace(rest_tol=0.0)
         U0 = paper_state(prm, cells, realizations)
         t_end = steps * prm.cfl * prm.dx / C_EST
         times = np.array([0.0, t_end])

@@ -45,6 +45,7 @@ def solver_params(cfg) -> Params:
         shell_stretch=float(cfg.hotspot.shell.stretch),
         heat=float(cfg.reaction.heat) if cfg.hotspot.model == "shell" else 0.0,  # released in the shell only
         material=int(cfg.analysis.material_frame),
+        rest_tol=float(cfg.model.rest_tolerance),
     )
 
 
