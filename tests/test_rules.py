@@ -54,6 +54,21 @@ def test_front_peak_counts_bed_material_only():
     assert cell == -1 and np.isnan(peak)
 
 
+def test_ensemble_front_level_is_halfway_to_the_ensemble_mean_compacted_value():
+    """Two realizations of 6 cells, the first bed cell of the mean tracer at 2 (mean inflow 0.75, 0.5, 0.25,
+    ...): the compacted value is the largest mean alpha_s from there, 0.94 (not 0.97, an injected cell), the
+    level halfway from alpha_s0 = 0.8, 0.87. A rule taking one realization's own maximum (0.96 at cell 2) or
+    the maximum over the injected cells gives another level; no bed left gives NaN."""
+    from pipeline.products.front import ensemble_front_level
+
+    alpha = np.array([[0.97, 0.97, 0.96, 0.9, 0.8, 0.8], [0.97, 0.95, 0.92, 0.86, 0.8, 0.8]])
+    inflow = np.array([[1.0, 1.0, 0.5, 0, 0, 0], [0.5, 0.0, 0.0, 0, 0, 0]])
+    start, compacted, level = ensemble_front_level(alpha.mean(axis=0), inflow.mean(axis=0), 0.8)
+    assert start == 2 and compacted == pytest.approx(0.94) and level == pytest.approx(0.87)
+    start, compacted, level = ensemble_front_level(alpha.mean(axis=0), np.ones(6), 0.8)
+    assert start == 6 and np.isnan(compacted) and np.isnan(level)
+
+
 def test_undisturbed_bed_is_the_right_state_of_a_riemann_problem():
     """The relaxation time, the Hugoniot's reference state and the cost model's sound speed read one state."""
     from pipeline.perf.cost import steps_per_realization

@@ -46,6 +46,21 @@ def front_levels(mean_alpha_th, alpha_init, start=0):
     return compacted, 0.5 * (alpha_init + compacted)
 
 
+def ensemble_front_level(mean_alpha_th, mean_inflow_th, alpha_init):
+    """The front rule of an ensemble's front-following probe at t_h, one owner for every ensemble product
+    (the Monte Carlo products, the convergence study's Monte Carlo part): ``(start, compacted, level)``, the
+    first bed cell of the ensemble-mean tracer (:func:`first_bed_cell`), the compacted alpha_s and the front
+    level of the ensemble-mean profile from there (:func:`front_levels`).  Estimators whose samples must not
+    depend on each other (subset simulation, MLMC, sensitivity) take the level of the uniform mean bed instead
+    (:func:`pipeline.rare.study.front_level`).  ``start`` is the profile's length when no bed is left, and
+    then the level is NaN."""
+    start = first_bed_cell(mean_inflow_th)
+    if start >= len(mean_alpha_th):
+        return start, np.nan, np.nan
+    compacted, level = front_levels(mean_alpha_th, alpha_init, start)
+    return start, compacted, level
+
+
 def window_half_cells(front_window, dx):
     """Half-width, in whole cells, of the front-following window ``analysis.probe.front_window`` (m) on a
     grid of spacing ``dx``: round(front_window / dx), so the window is the same length of bed on every grid

@@ -44,7 +44,7 @@ from solver.state import BED_FRACTION
 from . import stats
 from .ensemble import FRAME_FIELDS, dataset_blocks, file_blocks, file_realizations, frame_statistics, in_realization_order
 from ..errors import BadInput, check_failed_fraction
-from .front import first_bed_cell, front_levels, front_peak, front_position, window_half_cells
+from .front import ensemble_front_level, front_peak, front_position, window_half_cells
 from ..run.netcdf import global_attrs
 from ..run.parameters import energy_budget, probe_frame
 from .blocks import (BED, FRAME_NOTE, MATERIAL_SUFFIX, QUANTILES, event_block, event_distribution_block, kde_block,
@@ -160,9 +160,10 @@ def _probe_products(cfg, fs, x, k_h, T_ig):
     nx = x.size
     n_ok = fs.n
     data = {}
-    start = first_bed_cell(fs.inflow_fraction_mean[:, k_h])  # the ensemble-mean front is searched in the bed
     mean_alpha = fs.alpha_s_mean
-    a_comp, level = front_levels(mean_alpha[:, k_h], cfg.porosity.mean, start)
+    # the ensemble-mean front, searched in the bed
+    start, a_comp, level = ensemble_front_level(mean_alpha[:, k_h], fs.inflow_fraction_mean[:, k_h],
+                                                cfg.porosity.mean)
     x_front = front_position(mean_alpha[:, k_h], x, level, start)
     if cfg.analysis.probe.x == "auto":
         if not np.isfinite(x_front):

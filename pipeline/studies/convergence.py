@@ -230,9 +230,9 @@ def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
     and injected piecewise-constant into the finer grids (physics.md 6.2). Either way every grid sees the
     same beds. Front-following probe (:func:`pipeline.products.front.front_peak`): each realization's peak
     T_ps of bed material within ``analysis.probe.front_window`` (whole cells) of its own front at t_h, the
-    first cell from the first bed cell whose alpha_s falls below the midpoint between alpha_s0 and the
-    realization's compacted value (:func:`pipeline.products.front.front_levels` of its own profile: grains
-    ahead of the front above that level do not move it), with a Wilson 95 % interval. Bed peak: the maximum
+    first cell from its first bed cell whose alpha_s falls below the ensemble's front level (the rule of the
+    Monte Carlo products, :func:`pipeline.products.front.ensemble_front_level`: the midpoint between alpha_s0
+    and the compacted value of the ensemble-mean profile), with a Wilson 95 % interval. Bed peak: the maximum
     over the bed of the exact T_ps_max accumulator (bed material, every step). Pooled: the products' pooled
     exceedance (:func:`pipeline.products.blocks.pooled_exceedance`, physics.md 6.4), mean over realizations
     with a bootstrap 95 % interval. Failed realizations are left out of every estimate and counted, and
@@ -242,7 +242,7 @@ def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
     from ..errors import check_failed_fraction
     from ..products import stats
     from ..products.blocks import pooled_exceedance
-    from ..products.front import first_bed_cell, front_levels, front_peak, window_half_cells
+    from ..products.front import ensemble_front_level, front_peak, window_half_cells
     from ..run.parameters import output_times, probe_frame
     from ..run.simulate import run_batch, sample_fields
 
@@ -263,12 +263,10 @@ def mc_row(cfg, cells, flow, sigma, realizations, threads=1):
     a0 = c.porosity.mean
     half = window_half_cells(c.analysis.probe.front_window, c.dx)
     front_peak_ = np.full(realizations, np.nan)
-    for r in np.flatnonzero(ok):
-        start = first_bed_cell(f_h[r])
-        if start >= cells:
-            continue
-        level = front_levels(a_h[r], a0, start)[1]
-        front_peak_[r] = front_peak(a_h[r], T_h[r], f_h[r], level, half)[1]
+    if ok.any():
+        level = ensemble_front_level(a_h[ok].mean(axis=0), f_h[ok].mean(axis=0), a0)[2]
+        for r in np.flatnonzero(ok):
+            front_peak_[r] = front_peak(a_h[r], T_h[r], f_h[r], level, half)[1]
     bed_peak = np.where(ok, out["T_ps_max"].max(axis=0), np.nan)  # the accumulator counts bed material only
     T_ig = np.asarray(c.analysis.T_ig, float)
     peaks = front_peak_[np.isfinite(front_peak_)]
