@@ -1,6 +1,10 @@
 """Tests of the ensemble statistics (physics.md 6.4 and 9.11), and of the reference reductions of
 tests/reference/timeseries.py against hand counts and closed forms."""
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +23,8 @@ from pipeline.products.stats import (
     wilson_interval,
 )
 from reference.timeseries import exceedance_fraction, longest_time_above, residence_time
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 # --- bandwidth ---------------------------------------------------------------------------------------
@@ -170,6 +176,32 @@ def test_wilson_matches_scipy_binomtest(k, n, confidence):
     lo, hi = wilson_interval(k, n, confidence)
     assert isinstance(lo, float) and isinstance(hi, float)
     assert lo == pytest.approx(ci.low, abs=1e-12) and hi == pytest.approx(ci.high, abs=1e-12)
+
+
+@pytest.mark.parametrize("confidence", [0.5, 0.9, 0.95, 0.99, 0.999999])
+def test_wilson_quantile_is_the_normal_ppf_to_the_bit(confidence):
+    """wilson_interval takes z from scipy.special.ndtri (no scipy.stats import): the same bits as
+    scipy.stats.norm.ppf, so the intervals are those of the formula with norm.ppf."""
+    z = scipy.stats.norm.ppf(0.5 * (1.0 + confidence))
+    k, n = np.array([0, 1, 7, 30, 599, 600]), 600
+    p = k / n
+    z2n = z * z / n
+    centre = (p + 0.5 * z2n) / (1.0 + z2n)
+    half = z * np.sqrt(p * (1.0 - p) / n + 0.25 * z2n / n) / (1.0 + z2n)
+    lo, hi = wilson_interval(k, n, confidence)
+    assert lo[1:].tobytes() == np.clip(centre - half, 0.0, 1.0)[1:].tobytes()
+    assert hi[:-1].tobytes() == np.clip(centre + half, 0.0, 1.0)[:-1].tobytes()
+
+
+def test_the_figure_modules_do_not_import_scipy_stats():
+    """scipy.stats is imported where it is used (the KDE, the MAD, the bootstrap), not by importing
+    pipeline.products.stats: a figure job, which needs only wilson_interval, does not load it."""
+    code = ("import sys, pipeline.products.stats, pipeline.figures.paper; "
+            "print(sorted(m for m in sys.modules if m == 'scipy.stats' or m.startswith('scipy.stats.')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "[]"
 
 
 def test_wilson_vectorised():

@@ -12,13 +12,16 @@
 
 All functions take array-likes, ignore NaN samples (failed realizations are stored as NaN and are
 excluded, physics.md 6.4) and never modify their input.
+
+``scipy.stats`` is imported by the functions that use it, not by this module: its import costs 1-2 s (more
+under load) in every process that imports this module, and the figure jobs need only
+:func:`wilson_interval`, whose normal quantile is ``scipy.special.ndtri`` (what ``scipy.stats.norm.ppf`` computes).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-import scipy.stats
 
 __all__ = [
     "bootstrap_mean_interval",
@@ -84,6 +87,8 @@ def ksdensity_bandwidth(samples) -> float:
     ValueError
         If a sample is infinite.
     """
+    import scipy.stats
+
     x = _finite_samples(samples)
     n = x.size
     if n == 0:
@@ -161,6 +166,8 @@ def ecdf(samples, grid) -> np.ndarray:
 
 def _kernel_sums(x: np.ndarray, g: np.ndarray, h: float, reflect: bool) -> tuple[np.ndarray, np.ndarray]:
     """Sums over samples of phi((g - x_i)/h) and Phi((g - x_i)/h) (plus reflected terms), chunked."""
+    import scipy.stats
+
     pdf_sum = np.zeros(g.size)
     cdf_sum = np.zeros(g.size)
     chunk = max(1, _KDE_CHUNK_ELEMENTS // max(g.size, 1))
@@ -310,7 +317,9 @@ def wilson_interval(k, n, confidence: float = 0.95):
     k_arr, n_arr = np.broadcast_arrays(k_arr.astype(np.float64), n_arr.astype(np.float64))
     if np.any(k_arr < 0) or np.any(k_arr > n_arr):
         raise ValueError("wilson_interval needs 0 <= k <= n")
-    z = scipy.stats.norm.ppf(0.5 * (1.0 + float(confidence)))
+    from scipy.special import ndtri  # = scipy.stats.norm.ppf, without importing scipy.stats
+
+    z = ndtri(0.5 * (1.0 + float(confidence)))
     with np.errstate(invalid="ignore", divide="ignore"):
         p = k_arr / n_arr
         z2n = z * z / n_arr
@@ -360,6 +369,8 @@ def bootstrap_mean_interval(samples, confidence: float = 0.95, n_resamples: int 
     mean = float(np.mean(x))
     if x.size < 2 or np.all(x == x[0]):
         return mean, mean
+    import scipy.stats
+
     result = scipy.stats.bootstrap(
         (x,),
         np.mean,
