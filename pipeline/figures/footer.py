@@ -34,4 +34,8 @@ def draw_footer(fig, text: str, top: float = 1.0, fontsize: float = 7.0):
     n = lines.count("\n") + 1
     bottom = (MARGIN_IN + n * LINE_IN * fontsize / 7.0) / fig.get_figheight()
     fig.tight_layout(rect=(0.0, min(bottom, 0.5), 1.0, top))
+    # tight_layout leaves a placeholder layout engine behind, and savefig lays out a figure that has an engine
+    # with a draw of its own before the draw it writes: one more full pass over every tick and label for
+    # nothing.  The layout is done; without an engine savefig draws once, and the PNG is the same.
+    fig.set_layout_engine(None)
     return fig.text(0.01, 0.01, lines, fontsize=fontsize, color="0.3", ha="left", va="bottom")
