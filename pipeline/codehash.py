@@ -36,11 +36,19 @@ def workflow_files(root: Path = ROOT) -> list[Path]:
 
 def stage_verbs(root: Path = ROOT) -> dict[str, tuple[str, ...]]:
     """{stage: the hotspots verbs of the rules that read its stage file}, from the workflow's rule texts."""
+    texts = tuple((str(path), path.read_text()) for path in workflow_files(root) if path.is_file())
+    if texts not in _STAGE_VERBS:
+        _STAGE_VERBS[texts] = _stage_verbs(texts)
+    return dict(_STAGE_VERBS[texts])
+
+
+#: {the workflow files' (path, text) pairs: stage_verbs}, like _IMPORTS below: a Snakefile parse hashes every stage
+_STAGE_VERBS: dict[tuple, dict[str, tuple[str, ...]]] = {}
+
+
+def _stage_verbs(texts) -> dict[str, tuple[str, ...]]:
     out: dict[str, set[str]] = {}
-    for path in workflow_files(root):
-        if not path.is_file():
-            continue
-        text = path.read_text()
+    for _, text in texts:
         starts = [m.start() for m in _RULE.finditer(text)] + [len(text)]
         for a, b in zip(starts, starts[1:]):
             block = text[a:b]
@@ -125,9 +133,20 @@ def module_closure(names: set[str], root: Path = ROOT) -> set[str]:
     return seen
 
 
+#: {(path, text) of pipeline/cli.py: what _cli returns}, parsed once per process and file content (read only)
+_CLI: dict[tuple[str, str], tuple] = {}
+
+
 def _cli(root: Path):
     path = root / "pipeline" / "cli.py"
     text = path.read_text()
+    key = (str(path), text)
+    if key not in _CLI:
+        _CLI[key] = _parse_cli(path, text)
+    return _CLI[key]
+
+
+def _parse_cli(path: Path, text: str):
     tree = ast.parse(text)
     functions = {n.name: n for n in tree.body if isinstance(n, ast.FunctionDef)}
     handlers = {}
