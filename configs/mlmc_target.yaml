@@ -28,7 +28,7 @@ mlmc:
   start_levels: 5                 # every level from round 0: the target is the 1600-cell expectation
   initial_samples: 8              # N0 per level in round 0 (a whole vector of 8 lanes: a batch pads to 8)
   quantities:                     # target RMSE of the expectations, in the quantity's units
-    peak_T_ps: 1.0                # K: sqrt(2 V / N) of the plain sample (set from the measurement)
+    peak_T_ps: 3.50               # K: sqrt(2 V / N), V = 153.2 K2 (16 plain runs), N = 25 (600: 0.715 K; see the docs)
     front_probe: 50.0             # K: loose, a by-product (its own allocation is derived from the level data)
   exceedance:                     # target RMSE of P[g > T] at the thresholds
     front_probe: 0.5              # loose, a by-product (its own allocation is derived from the level data)
