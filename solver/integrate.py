@@ -20,8 +20,8 @@ from .material import add_mass_flux, transport
 from .scheme import (conserved_buffers, face_buffers, fill_ghosts, primitive_buffers, relax_all, stage_cells,
                      stage_faces, state_divergence)
 from .shell import GRID_MASS, shell_buffers, shell_grid, shell_params
-from .state import (A_S, AREG, ARES, ARS, BC_PISTON, EHS, ENE, F_ALPHA_S, F_E_HS, F_GAS_ENERGY, F_HOTSPOT_ENERGY, F_INFLOW,
-                    F_P, F_P_G, F_P_S, F_RATE, F_RHO, F_RHO_G, F_RHO_S, F_SOLID_ENERGY, F_T_C, F_T_PS, F_T_S,
+from .state import (A_S, AREG, ARES, ARS, BC_PISTON, EHS, ENE, F_ALPHA_S, F_E_HS, F_GAS_ENERGY, F_HOTSPOT_ENERGY,
+                    F_INFLOW, F_P, F_P_G, F_P_S, F_RATE, F_RHO, F_RHO_G, F_RHO_S, F_SOLID_ENERGY, F_T_C, F_T_PS, F_T_S,
                     F_TOTAL_ENERGY, F_U, FAIL_DT, FLOW_FINITE_RATE, HOTSPOT_SHELL, LANES, NG, NPRIM, NVAR,
                     REC_BED_START, REC_HEAT_CONTENT, REC_HEAT_INPUT, REC_HEAT_OUTFLOW, REC_REACTION_HEAT,
                     REC_RUNAWAY_CELL, REC_RUNAWAY_TIME, SHELL_RECORD_ROWS, TRACKED, VECTOR_LANES, W_A, W_DP, W_EHS,
@@ -148,7 +148,7 @@ REST_MARGIN = 8
 
 @njit(**KERNEL)
 def rest_front(W, active, speed_suffix, rest_speed, status, u_rest, first, prm):
-    """Where the bed ahead of the wave is at rest (docs/performance.md, "cells at rest"): each lane updates
+    """Where the bed ahead of the wave is at rest (physics.md 4.7): each lane updates
     its cells j < ``active[r]``; returns the largest ``active`` over the lanes still stepping.
 
     A cell is disturbed where |u| > ``u_rest``.  After the lane's first step (``first``: the whole grid was
@@ -587,8 +587,8 @@ def _integrate_parallel(U, starts, times, prm, field_ids, T_ig, max_steps, frame
         integrate_block(U, starts[b], starts[b + 1], times, prm, field_ids, T_ig, max_steps, frames,
                         time_above, longest_above, T_ps_max, E_hs_max, T_ps_int, rate_int, bed_time, status,
                         fail_cell, fail_time, steps,
-                        skips, cell_updates, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm, material_out,
-                        shell_record)
+                        skips, cell_updates, totals0, totals1, boundary_flux, boundary_flux_frames, sgrid, sprm,
+                        material_out, shell_record)
 
 
 def integrate(U, times, prm, field_ids, T_ig, threads=1, block=None, max_steps=10_000_000):
